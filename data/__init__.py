@@ -1,0 +1,24 @@
+"""Embedded data: the default campaign, and later the boat, measurements and public data sets.
+
+Read through :mod:`importlib.resources`, so the files work from an installed wheel as well as
+from a checkout. Each data file carries its provenance in its header or in ``SOURCES.md``.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+__all__ = ["path", "read_text", "DEFAULT_FILES"]
+
+#: Files ``carene init`` writes for a user to start from: resource name -> file name.
+DEFAULT_FILES = {"campaign.toml": "campaign.toml"}
+
+
+def read_text(name: str) -> str:
+    """Text of an embedded file."""
+    return resources.files(__name__).joinpath(name).read_text(encoding="utf-8")
+
+
+def path(name: str):
+    """A context manager giving a real file path for an embedded file."""
+    return resources.as_file(resources.files(__name__).joinpath(name))

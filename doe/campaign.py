@@ -1,0 +1,268 @@
+"""The campaign file a tank engineer writes (TOML), read into frozen specifications.
+
+Sections: ``[model]`` (particulars at model scale), ``[factors]`` (the five factors with their
+levels in engineering units), ``[plan]`` (budget, order, seed, ordering options) and ``[tank]``
+(the facility, for the time estimate). Every fault is an :class:`InputError` naming the file
+and the line of the offending key, so the user sees exactly what to fix. Unknown keys are
+faults too: a misspelt key silently ignored is a wrong plan.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import InputError
+from .factors import CAMPAIGN_FACTORS, Factor
+
+__all__ = ["ModelParticulars", "PlanSettings", "Tank", "Campaign", "read_campaign",
+           "parse_campaign"]
+
+
+@dataclass(frozen=True)
+class ModelParticulars:
+    """Model particulars at model scale (SI), plus the hull form for the Delft regressions.
+
+    ``hull`` holds optional dimensionless form particulars and lengths (``bwl_m``, ``tc_m``,
+    ``cp``, ``cm``, ``lcb_fraction``, ...) that the hull model reads; the planner ignores them.
+    """
+
+    name: str
+    scale: float
+    lwl_m: float
+    wetted_area_m2: float
+    displacement_kg: float
+    hull: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    runs: int
+    order: int = 2
+    seed: int = 0
+    randomise: bool = False
+    reference_runs: bool = True
+
+
+@dataclass(frozen=True)
+class Tank:
+    """The towing tank, for run lengths and the time estimate.
+
+    Attributes
+    ----------
+    length_m : float
+        Usable length of the tank.
+    carriage_acceleration_mps2 : float
+        Carriage acceleration and deceleration.
+    measuring_length_m : float
+        Steady distance a run needs for its measurement window.
+    return_speed_mps : float
+        Carriage speed on the way back.
+    settling_time_s : float
+        Wait between runs for the water to calm.
+    speed_change_s, attitude_change_s, ballast_change_s : float
+        Set-up change times before a run.
+    day_hours : float
+        Working hours a day.
+    """
+
+    length_m: float
+    carriage_acceleration_mps2: float
+    measuring_length_m: float
+    return_speed_mps: float
+    settling_time_s: float
+    speed_change_s: float
+    attitude_change_s: float
+    ballast_change_s: float
+    day_hours: float
+
+
+@dataclass(frozen=True)
+class Campaign:
+    model: ModelParticulars
+    factors: tuple[Factor, ...]
+    plan: PlanSettings
+    tank: Tank | None
+    source: str = "<campaign>"
+
+    def factor(self, name: str) -> Factor:
+        return next(f for f in self.factors if f.name == name or f.column == name)
+
+
+_MODEL_KEYS = {"name": str, "scale": float, "lwl_m": float, "wetted_area_m2": float,
+               "displacement_kg": float}
+_HULL_KEYS = {"bwl_m": float, "tc_m": float, "draft_m": float, "cp": float, "cm": float,
+              "lcb_fraction": float, "lcf_fraction": float, "waterplane_area_m2": float,
+              "keel_span_m": float, "keel_area_m2": float, "keel_tip_root_ratio": float,
+              "keel_volume_m3": float, "keel_cb_depth_m": float, "keel_thickness_ratio": float,
+              "keel_sweep_deg": float, "rudder_span_m": float, "rudder_area_m2": float,
+              "rudder_x_m": float, "keel_x_m": float, "form_factor": float,
+              "water": str, "water_temp_C": float}
+_PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "reference_runs": bool}
+_TANK_KEYS = {"length_m": float, "carriage_acceleration_mps2": float,
+              "measuring_length_m": float, "return_speed_mps": float, "settling_time_s": float,
+              "speed_change_s": float, "attitude_change_s": float, "ballast_change_s": float,
+              "day_hours": float}
+_POSITIVE = {"scale", "lwl_m", "wetted_area_m2", "displacement_kg", "length_m",
+             "carriage_acceleration_mps2", "measuring_length_m", "return_speed_mps",
+             "day_hours", "runs"}
+
+
+class _Locator:
+    """Line numbers of keys in the TOML text (tomllib keeps none)."""
+
+    def __init__(self, text: str):
+        self.lines = text.splitlines()
+
+    def line(self, section: str | None, key: str | None = None) -> int | None:
+        current = None
+        header = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-]+)\s*\]")
+        for n, raw in enumerate(self.lines, start=1):
+            m = header.match(raw)
+            if m:
+                current = m.group(1)
+                if key is None and current == section:
+                    return n
+                continue
+            if key is not None and current == section and re.match(rf"^\s*{re.escape(key)}\s*=", raw):
+                return n
+        return None
+
+
+def _typed(value, kind, what: str):
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{what} must be true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{what} must be a whole number, got {value!r}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{what} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"{what} must be finite, got {value!r}")
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError(f"{what} must be text, got {value!r}")
+    return value
+
+
+def _section(doc: dict, name: str, keys: dict, loc: _Locator, src: str, required: set[str]):
+    table = doc.get(name)
+    if not isinstance(table, dict):
+        raise InputError(f"missing section [{name}]", src)
+    out = {}
+    for key, value in table.items():
+        if key not in keys:
+            raise InputError(f"unknown key {key!r} in [{name}]; expected one of "
+                             f"{', '.join(sorted(keys))}", src, loc.line(name, key))
+        try:
+            out[key] = _typed(value, keys[key], f"{name}.{key}")
+        except ValueError as e:
+            raise InputError(str(e), src, loc.line(name, key)) from None
+        if key in _POSITIVE and out[key] <= 0:
+            raise InputError(f"{name}.{key} must be positive, got {value!r}", src, loc.line(name, key))
+        if keys[key] is float and key.endswith("_s") and out[key] < 0:
+            raise InputError(f"{name}.{key} must not be negative, got {value!r}", src,
+                             loc.line(name, key))
+    for key in sorted(required - out.keys()):
+        raise InputError(f"[{name}] lacks {key!r}", src, loc.line(name))
+    return out
+
+
+def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
+    """Read a campaign from TOML text; every fault is an :class:`InputError` with its line."""
+    loc = _Locator(text)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        m = re.search(r"line (\d+)", str(e))
+        raise InputError(f"not valid TOML: {e}", source, int(m.group(1)) if m else None) from None
+    allowed = {"model", "factors", "plan", "tank", "hull"}
+    for key in doc:
+        if key not in allowed:
+            raise InputError(f"unknown section or key {key!r}; expected [model], [hull], "
+                             "[factors], [plan], [tank]", source, loc.line(key) or loc.line(None, key))
+    model = _section(doc, "model", _MODEL_KEYS, loc, source,
+                     {"scale", "lwl_m", "wetted_area_m2", "displacement_kg"})
+    hull = _section(doc, "hull", _HULL_KEYS, loc, source, set()) if "hull" in doc else {}
+    particulars = ModelParticulars(name=model.get("name", "model"), scale=model["scale"],
+                                   lwl_m=model["lwl_m"], wetted_area_m2=model["wetted_area_m2"],
+                                   displacement_kg=model["displacement_kg"], hull=hull)
+
+    table = doc.get("factors")
+    if not isinstance(table, dict):
+        raise InputError("missing section [factors]", source)
+    columns = {col: (name, unit) for name, col, unit in CAMPAIGN_FACTORS}
+    for key in table:
+        if key not in columns:
+            raise InputError(f"unknown factor {key!r}; expected {', '.join(columns)}", source,
+                             loc.line("factors", key))
+    factors = []
+    for name, col, unit in CAMPAIGN_FACTORS:
+        if col not in table:
+            raise InputError(f"missing factor {col!r} in [factors]", source, loc.line("factors"))
+        line = loc.line("factors", col)
+        levels = table[col]
+        if not isinstance(levels, list) or not levels:
+            raise InputError(f"{col} must be a list of levels, got {levels!r}", source, line)
+        for v in levels:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"{col} has a non-numeric level {v!r}", source, line)
+        if name == "speed" and min(levels) <= 0:
+            raise InputError(f"speed_mps levels must be positive, got {min(levels)!r}", source, line)
+        if name == "displacement" and min(levels) <= 0:
+            raise InputError(f"displacement_kg levels must be positive, got {min(levels)!r}",
+                             source, line)
+        if name in ("heel", "trim", "leeway") and max(abs(v) for v in levels) >= 90:
+            raise InputError(f"{col} levels must lie within ±90 degrees", source, line)
+        try:
+            factors.append(Factor(name, tuple(levels), unit, col))
+        except ValueError as e:
+            raise InputError(str(e), source, line) from None
+
+    plan = _section(doc, "plan", _PLAN_KEYS, loc, source, {"runs"})
+    if plan.get("order", 2) not in (1, 2, 3):
+        raise InputError(f"plan.order must be 1, 2 or 3, got {plan['order']!r}", source,
+                         loc.line("plan", "order"))
+    settings = PlanSettings(**plan)
+
+    tank = None
+    if "tank" in doc:
+        t = _section(doc, "tank", _TANK_KEYS, loc, source, set(_TANK_KEYS))
+        tank = Tank(**t)
+        if tank.measuring_length_m >= tank.length_m:
+            raise InputError("tank.measuring_length_m must be shorter than tank.length_m", source,
+                             loc.line("tank", "measuring_length_m"))
+        vmax = max(factors[0].levels)
+        need = tank.measuring_length_m + vmax**2 / tank.carriage_acceleration_mps2
+        if need > tank.length_m:
+            raise InputError(f"the fastest run ({vmax:g} m/s) needs {need:.1f} m of tank "
+                             f"(acceleration, measuring length, deceleration) but the tank is "
+                             f"{tank.length_m:g} m", source, loc.line("factors", "speed_mps"))
+    return Campaign(particulars, tuple(factors), settings, tank, source)
+
+
+def read_campaign(path) -> Campaign:
+    """Read a campaign file; faults are :class:`InputError` with the file and line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such file", str(path)) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read: {e}", str(path)) from None
+    return parse_campaign(text, str(path))
+
+
+def line_of(campaign: Campaign, section: str, key: str) -> int | None:
+    """Line of a key in the campaign's file, for errors raised after reading."""
+    try:
+        return _Locator(Path(campaign.source).read_text(encoding="utf-8")).line(section, key)
+    except OSError:
+        return None

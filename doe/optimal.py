@@ -1,0 +1,79 @@
+"""D-optimal plans from the full factorial candidates, for budgets no orthogonal array fits.
+
+Fedorov's exchange algorithm (Fedorov, *Theory of Optimal Experiments*, 1972; the modified
+form of Cook & Nachtsheim, *Technometrics* 22, 1980): start from a random non-singular
+design, then repeatedly swap a design point for the candidate that most increases
+``det(X'X)``; the gain of swapping x_i for x_j is
+``Delta = (1 + d(x_j))(1 - d(x_i)) + d(x_i, x_j)^2 - 1`` with ``d(x, y) = x' (X'X)^-1 y``.
+The result is not orthogonal and is labelled so by the planner.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .properties import model_matrix
+
+__all__ = ["d_optimal"]
+
+#: Candidate sets larger than this are sampled (seeded) rather than enumerated.
+MAX_CANDIDATES = 20000
+
+
+def _candidates(levels, rng) -> np.ndarray:
+    levels = tuple(levels)
+    total = int(np.prod(levels))
+    if total <= MAX_CANDIDATES:
+        grids = np.meshgrid(*[np.arange(s) for s in levels], indexing="ij")
+        return np.stack([g.ravel() for g in grids], axis=1)
+    return np.stack([rng.integers(s, size=MAX_CANDIDATES) for s in levels], axis=1)
+
+
+def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
+              max_passes: int = 30) -> np.ndarray:
+    """Level codes of an ``n_runs``-run D-optimal plan for the order-``order`` effects model.
+
+    Raises
+    ------
+    ValueError
+        When ``n_runs`` is below the number of model parameters.
+    """
+    rng = np.random.default_rng(seed)
+    cand = _candidates(levels, rng)
+    f, _ = model_matrix(cand, levels, order)
+    p = f.shape[1]
+    if n_runs < p:
+        raise ValueError(f"{n_runs} runs cannot estimate the {p} parameters of the order-{order} model")
+    best_rows, best_logdet = None, -np.inf
+    ridge = 1e-8 * np.eye(p)
+    for _ in range(restarts):
+        rows = rng.choice(len(cand), size=n_runs, replace=len(cand) < n_runs)
+        for _ in range(max_passes):
+            x = f[rows]
+            m_inv = np.linalg.inv(x.T @ x + ridge)
+            d_cand = np.einsum("ij,jk,ik->i", f, m_inv, f)
+            improved = False
+            for i in rng.permutation(n_runs):
+                xi = f[rows[i]]
+                di = xi @ m_inv @ xi
+                dij = f @ (m_inv @ xi)
+                gain = (1 + d_cand) * (1 - di) + dij**2 - 1
+                j = int(np.argmax(gain))
+                if gain[j] > 1e-9:
+                    # Sherman–Morrison updates: remove x_i, add x_j.
+                    xj = f[j]
+                    u = m_inv @ xi
+                    m_inv = m_inv + np.outer(u, u) / (1 - xi @ u)
+                    v = m_inv @ xj
+                    m_inv = m_inv - np.outer(v, v) / (1 + xj @ v)
+                    rows[i] = j
+                    d_cand = np.einsum("ij,jk,ik->i", f, m_inv, f)
+                    improved = True
+            if not improved:
+                break
+        sign, logdet = np.linalg.slogdet(f[rows].T @ f[rows])
+        if sign > 0 and logdet > best_logdet:
+            best_rows, best_logdet = rows.copy(), logdet
+    if best_rows is None:
+        raise ValueError("no non-singular design was found for this model and budget")
+    return cand[np.sort(best_rows)]

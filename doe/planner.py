@@ -1,0 +1,409 @@
+"""Choose the best plan for a set of factors and a run budget, and say why.
+
+Candidates, each checked by counting (:mod:`carene.doe.properties`):
+
+1. the full factorial, when it fits the budget (nothing is aliased);
+2. regular fractions of prime-power levels from generator matrices over GF(p), with
+   pseudo-factors for 4- and 8-level factors, minimum aberration by search
+   (:mod:`carene.doe.fractions`); factors of different primes are crossed (the product of
+   orthogonal arrays keeps the smaller strength);
+3. pydoe's Taguchi arrays (:mod:`carene.doe.known`), with their columns assigned for minimum
+   aberration, for levels such as 6 or mixed 2/3 that regular fractions do not reach;
+4. when no orthogonal array fits, a D-optimal plan from the full factorial candidates
+   (:mod:`carene.doe.optimal`), labelled as not orthogonal.
+
+The best orthogonal candidate is the one with the lexicographically smallest generalised
+word-length pattern (hence the highest strength, then the least aliasing: minimum aberration
+in the sense of Xu & Wu 2001), the fewer runs breaking ties. The budget must hold at least the
+parameters of the model of the asked order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from itertools import product as iproduct
+from math import prod
+
+import numpy as np
+
+from .factors import Factor
+from .fractions import best_fraction, prime_power
+from .known import best_columns, known_arrays
+from .optimal import d_optimal
+from .properties import (
+    AliasEntry,
+    alias_structure,
+    balance,
+    d_efficiency,
+    gwlp,
+    max_strength_bound,
+    n_parameters,
+    strength,
+)
+
+__all__ = ["Candidate", "Diagnostics", "Plan", "diagnose", "candidates", "make_plan",
+           "BudgetError"]
+
+
+class BudgetError(ValueError):
+    """The budget cannot hold the asked model."""
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A plan the planner considered."""
+
+    kind: str
+    description: str
+    codes: np.ndarray = field(repr=False)
+    pattern: np.ndarray = field(repr=False)
+    strength: int
+    orthogonal: bool = True
+
+    @property
+    def runs(self) -> int:
+        return int(self.codes.shape[0])
+
+    def key(self):
+        return (tuple(np.round(self.pattern[1:], 9)), self.runs)
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """Properties of a plan, every one obtained by counting or from its model matrix."""
+
+    runs: int
+    balance: tuple[tuple[int, ...], ...]
+    strength: int
+    gwlp: tuple[float, ...]
+    order: int
+    parameters: int
+    d_efficiency_main: float
+    d_efficiency_order2: float
+    aliases: tuple[AliasEntry, ...]
+
+    def term_name(self, term, names) -> str:
+        return "×".join(names[i] for i in term)
+
+
+def diagnose(codes, levels, order: int) -> Diagnostics:
+    """Every diagnostic the planner prints, for any design (ours or someone else's)."""
+    levels = tuple(levels)
+    n = len(levels)
+    return Diagnostics(
+        runs=int(np.asarray(codes).shape[0]),
+        balance=tuple(tuple(int(c) for c in b) for b in balance(codes, levels)),
+        strength=strength(codes, levels),
+        gwlp=tuple(float(x) for x in gwlp(codes, levels)),
+        order=order,
+        parameters=n_parameters(levels, order),
+        d_efficiency_main=d_efficiency(codes, levels, 1),
+        d_efficiency_order2=d_efficiency(codes, levels, 2) if n >= 2 else float("nan"),
+        aliases=tuple(alias_structure(codes, levels, order, max_order=min(3, n))),
+    )
+
+
+def _product(parts: list[np.ndarray]) -> np.ndarray:
+    """Cross designs on disjoint factor sets: every run of one with every run of the others."""
+    out = parts[0]
+    for part in parts[1:]:
+        out = np.hstack([np.repeat(out, part.shape[0], axis=0), np.tile(part, (out.shape[0], 1))])
+    return out
+
+
+@lru_cache(maxsize=512)
+def _fraction(groups: tuple[int, ...], p: int, k: int, seed: int, easy: int | None):
+    return best_fraction(groups, p, k, seed=seed, easy=easy)
+
+
+def _regular_candidates(levels: tuple[int, ...], budget: int, seed: int,
+                        easy: int | None = None) -> list[Candidate]:
+    pp = [prime_power(s) for s in levels]
+    if any(x is None for x in pp):
+        return []
+    primes = sorted({p for p, _ in pp})
+    members = {p: [i for i, (q, _) in enumerate(pp) if q == p] for p in primes}
+    groups = {p: tuple(pp[i][1] for i in members[p]) for p in primes}
+    ranges = {p: range(max(groups[p]), sum(groups[p]) + 1) for p in primes}
+    order = [i for p in primes for i in members[p]]
+    back = np.argsort(order)
+    out = []
+    for ks in iproduct(*(ranges[p] for p in primes)):
+        runs = prod(p**k for p, k in zip(primes, ks))
+        if runs > budget:
+            continue
+        parts, descr = [], []
+        for p, k in zip(primes, ks):
+            local_easy = members[p].index(easy) if easy in members[p] else None
+            frac = _fraction(groups[p], p, k, seed, local_easy)
+            if frac is None:
+                break
+            parts.append(frac.codes())
+            lv = "·".join(f"{levels[i]}" for i in members[p])
+            n_c = sum(groups[p])
+            if k == n_c:
+                descr.append(f"full factorial of ({lv}) in {p}^{k} runs")
+            else:
+                pseudo = " by pseudo-factors" if max(groups[p]) > 1 else ""
+                descr.append(f"regular {p}^({n_c}-{n_c - k}) fraction of ({lv}) from a "
+                             f"{k}x{n_c} generator over GF({p}){pseudo}")
+        else:
+            codes = _product(parts)[:, back]
+            pattern = gwlp(codes, levels)
+            t = strength(codes, levels)
+            if t >= 1:
+                out.append(Candidate("regular fraction", "; crossed with ".join(descr),
+                                     codes, pattern, t, orthogonal=t >= 2))
+    return out
+
+
+def _known_candidates(levels: tuple[int, ...], budget: int) -> list[Candidate]:
+    out = []
+    for arr in known_arrays():
+        if arr.problem is not None or arr.codes.shape[0] > budget:
+            continue
+        found = best_columns(arr, levels)
+        if found is None:
+            continue
+        cols, pattern = found
+        codes = arr.codes[:, cols]
+        t = strength(codes, levels)
+        if t >= 2:
+            out.append(Candidate("orthogonal array", f"pydoe {arr.name}, columns {cols}",
+                                 codes, pattern, t))
+    return out
+
+
+def _full_factorial(levels: tuple[int, ...]) -> np.ndarray:
+    grids = np.meshgrid(*[np.arange(s) for s in levels], indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def candidates(levels, budget: int, seed: int = 0, easy: int | None = None) -> list[Candidate]:
+    """Every orthogonal candidate within ``budget`` runs, best first (``easy``: see make_plan)."""
+    levels = tuple(int(s) for s in levels)
+    out: list[Candidate] = []
+    if prod(levels) <= budget:
+        codes = _full_factorial(levels)
+        out.append(Candidate("full factorial", f"full factorial {'×'.join(map(str, levels))}",
+                             codes, gwlp(codes, levels), len(levels)))
+    else:
+        out += [c for c in _regular_candidates(levels, budget, seed, easy) if c.orthogonal]
+        out += _known_candidates(levels, budget)
+    out.sort(key=Candidate.key)
+    return out
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A test plan: the distinct configurations to run, and why this plan was chosen.
+
+    Attributes
+    ----------
+    factors : tuple of Factor
+    codes : numpy.ndarray
+        Level indices, one row per configuration.
+    kind : str
+        ``"full factorial"``, ``"regular fraction"``, ``"orthogonal array"`` or
+        ``"D-optimal"``.
+    description : str
+        How it was built.
+    orthogonal : bool
+    reasons : tuple of str
+        Why it is the best within the budget, and the facts the planner knows about it.
+    alternatives : tuple of str
+        Honest alternatives, where the budget breaks balance.
+    considered : int
+        Number of candidate plans compared.
+    diagnostics : Diagnostics
+    """
+
+    factors: tuple[Factor, ...]
+    codes: np.ndarray = field(repr=False)
+    kind: str
+    description: str
+    orthogonal: bool
+    reasons: tuple[str, ...]
+    alternatives: tuple[str, ...]
+    considered: int
+    diagnostics: Diagnostics = field(repr=False)
+
+    @property
+    def levels(self) -> tuple[int, ...]:
+        return tuple(f.n_levels for f in self.factors)
+
+    @property
+    def runs(self) -> int:
+        return int(self.codes.shape[0])
+
+    def values(self) -> dict[str, np.ndarray]:
+        """Engineering values per factor column, one entry per configuration."""
+        return {f.column: f.values(self.codes[:, i]) for i, f in enumerate(self.factors)}
+
+
+def _names(factors) -> list[str]:
+    return [f.name for f in factors]
+
+
+def _balance_facts(factors, budget: int) -> list[str]:
+    facts = []
+    bad = [f for f in factors if budget % f.n_levels]
+    if bad:
+        what = ", ".join(f"{f.name} ({f.n_levels} levels)" for f in bad)
+        base = f"{budget} runs"
+        two = budget & (budget - 1) == 0
+        if two:
+            base = f"{budget} = 2^{budget.bit_length() - 1}, so only 2-, 4-, 8-, ...-level factors can be balanced"
+        facts.append(f"{base}: {what} cannot be balanced in {budget} runs, which breaks orthogonality")
+    return facts
+
+
+def _distinct_setups(codes: np.ndarray, easy: int) -> int:
+    rest = np.delete(codes, easy, axis=1)
+    return len(np.unique(rest, axis=0))
+
+
+def arrange_for_tank(codes: np.ndarray, levels: tuple[int, ...], easy: int = 0) -> np.ndarray:
+    """Permute columns among factors of equal level count (the GWLP and strength do not change)
+    so that the cheap factor ``easy`` varies within as few set-ups of the others as possible.
+
+    In a tank the set-ups (attitude, ballast) cost far more than a new carriage speed; a
+    fraction where each set-up holds several speeds lets the crew sweep them in one set-up.
+    """
+    from itertools import permutations
+
+    same = [j for j, s in enumerate(levels) if s == levels[easy]]
+    best, best_n = codes, _distinct_setups(codes, easy)
+    if len(same) > 6:
+        return codes
+    for perm in permutations(same):
+        c = codes.copy()
+        c[:, same] = codes[:, list(perm)]
+        n = _distinct_setups(c, easy)
+        if n < best_n:
+            best, best_n = c, n
+    return best
+
+
+def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives: bool = True,
+              easy: int | None = 0) -> Plan:
+    """The best plan for ``factors`` within ``budget`` configurations.
+
+    ``easy`` is the index of the factor that is cheap to change (the carriage speed): among
+    equally good assignments of the design's columns, the one with the fewest set-ups of the
+    other factors is kept (:func:`arrange_for_tank`). None keeps the design as found.
+
+    Raises
+    ------
+    BudgetError
+        When the budget is below the number of parameters of the order-``order`` model.
+    """
+    factors = tuple(factors)
+    levels = tuple(f.n_levels for f in factors)
+    names = _names(factors)
+    if order < 1 or order > 3:
+        raise ValueError(f"order must be 1, 2 or 3, got {order}")
+    order = min(order, len(factors))
+    p = n_parameters(levels, order)
+    if budget < p:
+        raise BudgetError(f"a budget of {budget} runs is below the {p} parameters of the "
+                          f"order-{order} model; raise the budget to at least {p} or lower the order")
+    full = prod(levels)
+    reasons = []
+    alts = []
+    cands = candidates(levels, budget, seed, easy)
+    if cands:
+        best = cands[0]
+        if best.kind == "full factorial":
+            reasons.append(f"the full factorial ({full} runs) fits the budget of {budget}: "
+                           "every effect and interaction is estimable and none is aliased")
+        else:
+            reasons.append(f"the full factorial needs {full} runs, over the budget of {budget}")
+            bound = max_strength_bound(levels, budget)
+            reasons.append(f"best of {len(cands)} orthogonal candidates by minimum aberration "
+                           f"(lexicographically smallest generalised word-length pattern): "
+                           f"{best.description}")
+            reasons.append(f"strength {best.strength}: every projection on {best.strength} "
+                           f"factors holds each level combination equally often")
+            if best.strength < bound:
+                reasons.append(f"divisibility and Rao's bound would allow strength {bound} in "
+                               f"{budget} runs; none of the candidates reaches it")
+            else:
+                nxt = best.strength + 1
+                if nxt <= len(levels):
+                    from itertools import combinations
+                    need = max(prod(levels[i] for i in c) for c in combinations(range(len(levels)), nxt))
+                    reasons.append(f"strength {best.strength} is the most {budget} runs allow: "
+                                   f"strength {nxt} needs a multiple of {need} runs or more")
+        reasons += _balance_facts(factors, budget)
+        if len(cands) > 1 and cands[1].runs != best.runs:
+            reasons.append(f"runner-up: {cands[1].description} ({cands[1].runs} runs, "
+                           f"strength {cands[1].strength})")
+        codes, kind, descr, ortho = best.codes, best.kind, best.description, True
+        considered = len(cands)
+    else:
+        codes = d_optimal(levels, budget, order, seed=seed)
+        kind, descr, ortho, considered = "D-optimal", (
+            f"D-optimal {budget}-run plan for the order-{order} model by Fedorov exchange "
+            f"over {min(full, 20000)} candidates"), False, 0
+        reasons.append(f"no orthogonal array of these levels fits {budget} runs: the plan is "
+                       "D-optimal and NOT orthogonal (effects from least squares, not averages)")
+        reasons += _balance_facts(factors, budget)
+    if alternatives and any(budget % s for s in levels):
+        best_key = (strength(codes, levels), int(np.asarray(codes).shape[0]))
+        alts = _alternatives(factors, budget, order, seed, best_key)
+    if easy is not None and ortho:
+        codes = arrange_for_tank(np.asarray(codes), levels, easy)
+    diag = diagnose(codes, levels, order)
+    missing = [a for a in diag.aliases if len(a.term) <= order and not a.estimable]
+    if missing and ortho:
+        reasons.append(f"{len(missing)} terms of the order-{order} model share contrasts with "
+                       f"other terms (words of length {2 * order} or less): the order-{order} "
+                       "model is not fully estimable here; their averaged tables carry the "
+                       "aliases listed")
+        if alternatives:
+            try:
+                dopt = d_optimal(levels, budget, order, seed=seed)
+                alts.append(f"a D-optimal {budget}-run plan estimates the whole order-{order} "
+                            f"model (D-efficiency {d_efficiency(dopt, levels, order):.3f}) but is "
+                            f"not orthogonal: effects by least squares, not averages")
+            except ValueError:
+                pass
+    return Plan(factors, np.asarray(codes, dtype=np.int64), kind, descr, ortho, tuple(reasons),
+                tuple(alts), considered, diag)
+
+
+def _nearest_divisor_levels(s: int, budget: int) -> list[int]:
+    near = [c for c in range(2, 9) if budget % c == 0 and c != s]
+    near.sort(key=lambda c: (abs(c - s), -c))
+    return near[:2]
+
+
+def _alternatives(factors, budget: int, order: int, seed: int, best: tuple[int, int]) -> list[str]:
+    """Balanced plans that beat the chosen one (strength, then runs used): other level counts
+    for the factors the budget cannot balance, or a larger budget."""
+    levels = tuple(f.n_levels for f in factors)
+    out = []
+    offending = [i for i, s in enumerate(levels) if budget % s]
+    for i in offending:
+        for s_new in _nearest_divisor_levels(levels[i], budget):
+            lv = list(levels)
+            lv[i] = s_new
+            if n_parameters(lv, order) > budget:
+                continue
+            c = candidates(lv, budget, seed)
+            if c and (c[0].strength, c[0].runs) > best:
+                out.append((f"{factors[i].name} at {s_new} levels instead of {levels[i]}: "
+                            f"{c[0].runs} runs, strength {c[0].strength}, orthogonal", c[0].strength))
+    # The smallest larger budget at which the present levels reach one more strength.
+    target = best[0] + 1
+    for runs in sorted({budget * m // d for m in range(2, 9) for d in range(1, 5)
+                        if budget * m // d > budget}):
+        c = [x for x in candidates(levels, runs, seed) if x.strength >= target and x.runs > budget]
+        if c:
+            best = min(c, key=lambda x: (x.runs, x.key()))
+            out.append((f"keep the levels and raise the budget to {best.runs} runs: "
+                        f"{best.description}, strength {best.strength}", best.strength))
+            break
+    return [text for text, _ in out]

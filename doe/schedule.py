@@ -1,0 +1,213 @@
+"""The run sheet: the plan's configurations in an order a tank crew can follow, with times.
+
+Slow changes are made rare: ballast (displacement) changes fewest, then attitude (heel, trim,
+leeway) changes, with the speeds swept within one attitude. Attitudes within a ballast block
+follow a serpentine (boustrophedon) order so that consecutive attitudes differ in as few
+angles as possible. An optional seeded randomisation shuffles attitudes within a ballast block
+and speeds within an attitude, never across the slow changes. A reference run, the same
+configuration for a given ballast, opens and closes each day to watch for drift.
+
+Time model of one run (the carriage accelerates at a, runs the measuring length at speed V,
+decelerates, returns, and the water settles)::
+
+    t_run = 2 V / a + (L - V^2 / a) / V + L / V_return + t_settle
+
+where ``L - V^2/a`` is the tank left after acceleration and deceleration (at least the
+measuring length). Change times are added before a run that changes speed, attitude or ballast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .campaign import Tank
+from .planner import Plan
+
+__all__ = ["RunSheet", "order_configurations", "run_time_s", "schedule", "RUN_SHEET_COLUMNS"]
+
+RUN_SHEET_COLUMNS = ["run", "config", "speed_mps", "heel_deg", "trim_deg", "leeway_deg",
+                     "displacement_kg", "change", "start_h", "day"]
+_ATTITUDE = ["heel_deg", "trim_deg", "leeway_deg"]
+
+
+def run_time_s(speed_mps, tank: Tank):
+    """Carriage time of one run at ``speed_mps``, settling included (s)."""
+    v = np.asarray(speed_mps, dtype=float)
+    steady = tank.length_m - v**2 / tank.carriage_acceleration_mps2
+    return (2 * v / tank.carriage_acceleration_mps2 + steady / v
+            + tank.length_m / tank.return_speed_mps + tank.settling_time_s)
+
+
+def _serpentine(keys: np.ndarray) -> np.ndarray:
+    """Row order of integer keys, lexicographic with each inner key reversed whenever the
+    enclosing prefix has odd rank, so that consecutive rows differ in one key as often as
+    possible (the order a crew walks heel, trim and leeway settings)."""
+    k = keys[np.lexsort(keys.T[::-1])].copy()
+    order = np.lexsort(keys.T[::-1])
+    signed = k.copy()
+    for col in range(1, keys.shape[1]):
+        prefix = k[:, :col]
+        rank = np.cumsum(np.r_[True, np.any(prefix[1:] != prefix[:-1], axis=1)]) - 1
+        signed[:, col] = np.where(rank % 2 == 1, -k[:, col], k[:, col])
+    return order[np.lexsort(signed.T[::-1])]
+
+
+def order_configurations(frame: pd.DataFrame, randomise: bool = False, seed: int = 0) -> np.ndarray:
+    """Row order of the configurations: ballast blocks, attitudes within, speeds within those."""
+    rng = np.random.default_rng(seed)
+    disp = frame["displacement_kg"].to_numpy()
+    out = []
+    for d in np.unique(disp):
+        block = np.flatnonzero(disp == d)
+        att = frame.iloc[block][_ATTITUDE].to_numpy()
+        uniq, inv = np.unique(att, axis=0, return_inverse=True)
+        inv = inv.ravel()
+        codes = np.stack([np.unique(uniq[:, j], return_inverse=True)[1].ravel()
+                          for j in range(uniq.shape[1])], axis=1)
+        att_order = _serpentine(codes)
+        if randomise:
+            att_order = rng.permutation(att_order)
+        for a in att_order:
+            rows = block[inv == a]
+            speeds = frame.iloc[rows]["speed_mps"].to_numpy()
+            rows = rows[np.argsort(speeds, kind="stable")]
+            if randomise:
+                rows = rng.permutation(rows)
+            out.extend(rows.tolist())
+    return np.asarray(out, dtype=np.int64)
+
+
+def _reference(frame: pd.DataFrame, rows: np.ndarray) -> int:
+    """The reference configuration of a ballast block: least heel, least leeway, trim nearest
+    zero, speed nearest the block's median."""
+    sub = frame.iloc[rows]
+    med = float(np.median(sub["speed_mps"]))
+    key = np.lexsort((np.abs(sub["speed_mps"].to_numpy() - med),
+                      np.abs(sub["trim_deg"].to_numpy()),
+                      np.abs(sub["leeway_deg"].to_numpy()),
+                      np.abs(sub["heel_deg"].to_numpy())))
+    return int(rows[key[0]])
+
+
+@dataclass(frozen=True)
+class RunSheet:
+    """A run sheet and its time estimate.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per carriage run, columns :data:`RUN_SHEET_COLUMNS`.
+    total_h : float
+        Tank time, working hours.
+    days : int
+    random_total_h : float
+        The same runs in a random order (seeded), for comparison.
+    changes : dict
+        Number of speed, attitude and ballast changes.
+    """
+
+    table: pd.DataFrame
+    total_h: float
+    days: int
+    random_total_h: float
+    changes: dict
+
+    @property
+    def saving_h(self) -> float:
+        return self.random_total_h - self.total_h
+
+
+def _timeline(frame: pd.DataFrame, sequence: list[tuple[int, bool]], tank: Tank,
+              references: dict | None):
+    """Start time, day and change of each run of ``sequence`` ((config row, is_reference)).
+
+    A day that would end with a run overflowing it starts the next day, opening (and the
+    previous one closing) with the ballast block's reference run when ``references`` is given.
+    """
+    cols = ["speed_mps"] + _ATTITUDE + ["displacement_kg"]
+    values = frame[cols].to_numpy()
+    day_s = tank.day_hours * 3600.0
+    out = []
+    state = None
+    t_day, day, clock = 0.0, 1, 0.0
+    counts = {"speed": 0, "attitude": 0, "ballast": 0}
+
+    def cost(prev, row):
+        if prev is None:
+            return 0.0, "set-up"
+        what, c = [], 0.0
+        if values[row, 4] != values[prev, 4]:
+            what.append("ballast")
+            c += tank.ballast_change_s
+        if np.any(values[row, 1:4] != values[prev, 1:4]):
+            what.append("attitude")
+            c += tank.attitude_change_s
+        if values[row, 0] != values[prev, 0]:
+            what.append("speed")
+            c += tank.speed_change_s
+        return c, "+".join(what) if what else "repeat"
+
+    def emit(row, is_ref):
+        nonlocal state, t_day, clock
+        c, what = cost(state, row)
+        for w in what.split("+"):
+            if w in counts:
+                counts[w] += 1
+        clock += c
+        t_day += c
+        out.append((row, what if not is_ref else f"reference ({what})", clock / 3600.0, day))
+        dt = float(run_time_s(values[row, 0], tank))
+        clock += dt
+        t_day += dt
+        state = row
+
+    i = 0
+    opened = False
+    while i < len(sequence):
+        row, is_ref = sequence[i]
+        ref = references.get(values[row, 4]) if references else None
+        if references and not opened:
+            emit(ref, True)
+            opened = True
+        c, _ = cost(state, row)
+        dt = c + float(run_time_s(values[row, 0], tank))
+        closing = float(run_time_s(values[ref, 0], tank)) + tank.attitude_change_s if ref is not None else 0.0
+        if t_day > 0 and t_day + dt + closing > day_s and len(out) > 1:
+            if ref is not None:
+                emit(ref, True)
+            day += 1
+            t_day = 0.0
+            opened = False
+            continue
+        emit(row, is_ref)
+        i += 1
+    if references and sequence:
+        emit(references[values[sequence[-1][0], 4]], True)
+    return out, clock / 3600.0, day, counts
+
+
+def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
+             reference_runs: bool = True) -> RunSheet:
+    """Order a plan's configurations into a run sheet with start times and days."""
+    frame = pd.DataFrame(plan.values())
+    frame.insert(0, "config", np.arange(1, len(frame) + 1))
+    order = order_configurations(frame, randomise=randomise, seed=seed)
+    refs = None
+    if reference_runs:
+        disp = frame["displacement_kg"].to_numpy()
+        refs = {d: _reference(frame, np.flatnonzero(disp == d)) for d in np.unique(disp)}
+    timeline, total_h, days, counts = _timeline(frame, [(int(r), False) for r in order], tank, refs)
+    rows = [r for r, *_ in timeline]
+    table = frame.iloc[rows].reset_index(drop=True)
+    table.insert(0, "run", np.arange(1, len(table) + 1))
+    table["change"] = [w for _, w, _, _ in timeline]
+    table["start_h"] = np.round([t for *_, t, _ in timeline], 4)
+    table["day"] = [d for *_, d in timeline]
+    table = table[RUN_SHEET_COLUMNS]
+    rng = np.random.default_rng(seed + 1)
+    rand = rng.permutation(len(frame))
+    _, random_h, _, _ = _timeline(frame, [(int(r), False) for r in rand], tank, refs)
+    return RunSheet(table, total_h, days, random_h, counts)

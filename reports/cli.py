@@ -1,0 +1,281 @@
+"""The ``carene`` command line: plan a campaign, and later reduce, fit, sail and report it.
+
+Every command prints a readable summary (rich), takes ``--json`` to print its result for
+scripts instead, and answers bad input with one line ``error: <file>[:<row>]: <what>`` and
+exit status 2. Outputs are written atomically (temporary file, then rename) and never over a
+user's file unless ``--force`` is given.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from carene.doe.errors import InputError
+
+app = typer.Typer(
+    name="carene",
+    help="Towing-tank campaigns for sailing yachts: plan the tests, reduce and fit the "
+         "measurements, sail the fitted hull.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+console = Console()
+
+
+class _Fail(Exception):
+    """Raised inside commands to end with the one-line error."""
+
+    def __init__(self, err: InputError):
+        self.err = err
+
+
+def fail(message: str, file: str | None = None, row: int | None = None):
+    raise _Fail(InputError(message, file, row))
+
+
+def write_atomic(path: Path, text: str, force: bool) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
+    path = Path(path)
+    if path.exists() and not force:
+        fail("exists; pass --force to overwrite it", str(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def emit_json(obj) -> None:
+    typer.echo(json.dumps(obj, indent=2, default=_json_default))
+
+
+def _json_default(x):
+    import numpy as np
+
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serialisable: {type(x)}")
+
+
+# ---------------------------------------------------------------------------------------- init
+
+@app.command()
+def init(
+    directory: Path = typer.Argument(..., help="Folder to write the default files into."),
+    force: bool = typer.Option(False, "--force", help="Overwrite files that exist."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Write the embedded default files (the First Class 8 campaign) into DIRECTORY, commented,
+    for you to start from."""
+    from carene.data import DEFAULT_FILES, read_text
+
+    written = []
+    for resource, name in DEFAULT_FILES.items():
+        target = directory / name
+        write_atomic(target, read_text(resource), force)
+        written.append(str(target))
+    if as_json:
+        emit_json({"written": written})
+    else:
+        for w in written:
+            console.print(f"wrote [bold]{w}[/bold]")
+
+
+# ---------------------------------------------------------------------------------------- plan
+
+def _term(term, names) -> str:
+    return "×".join(names[i] for i in term) if term else "mean"
+
+
+def plan_summary(plan, sheet=None) -> dict:
+    """The plan and its diagnostics as plain data (what ``--json`` prints)."""
+    d = plan.diagnostics
+    names = [f.name for f in plan.factors]
+    out = {
+        "kind": plan.kind,
+        "orthogonal": plan.orthogonal,
+        "description": plan.description,
+        "configurations": plan.runs,
+        "reasons": list(plan.reasons),
+        "alternatives": list(plan.alternatives),
+        "candidates_compared": plan.considered,
+        "factors": {f.column: list(f.levels) for f in plan.factors},
+        "diagnostics": {
+            "runs": d.runs,
+            "balance": {names[i]: list(b) for i, b in enumerate(d.balance)},
+            "strength": d.strength,
+            "gwlp": list(d.gwlp),
+            "order": d.order,
+            "parameters": d.parameters,
+            "d_efficiency_main_effects": d.d_efficiency_main,
+            "d_efficiency_order2": d.d_efficiency_order2,
+            "terms": [
+                {"term": _term(a.term, names), "order": len(a.term), "df": a.df,
+                 "averaged": a.averaged, "estimable": a.estimable, "clear": a.clear,
+                 "aliased_with": [{"term": _term(u, names), "correlation": r} for u, r in a.aliases]}
+                for a in d.aliases
+            ],
+        },
+    }
+    if sheet is not None:
+        out["run_sheet"] = {
+            "carriage_runs": int(len(sheet.table)),
+            "total_h": round(sheet.total_h, 2),
+            "days": sheet.days,
+            "random_order_total_h": round(sheet.random_total_h, 2),
+            "saving_h": round(sheet.saving_h, 2),
+            "changes": sheet.changes,
+        }
+    return out
+
+
+def print_plan(plan, sheet=None) -> None:
+    d = plan.diagnostics
+    names = [f.name for f in plan.factors]
+    label = plan.kind + ("" if plan.orthogonal else "  [NOT ORTHOGONAL]")
+    console.print(f"[bold]{label}[/bold]: {plan.description}")
+    console.print(f"configurations: {d.runs}   strength: {d.strength}   "
+                  f"GWLP (A1..): {', '.join(f'{x:g}' for x in d.gwlp[1:])}")
+    console.print(f"D-efficiency vs full factorial: main effects {d.d_efficiency_main:.3f}, "
+                  f"order 2 {d.d_efficiency_order2:.3f}   "
+                  f"(order-{d.order} model: {d.parameters} parameters)")
+    bal = "; ".join(f"{names[i]} {'/'.join(map(str, b))}" for i, b in enumerate(d.balance))
+    console.print(f"balance (runs per level): {bal}")
+    console.print("[bold]why this plan[/bold]")
+    for r in plan.reasons:
+        console.print(f"  - {r}")
+    if plan.alternatives:
+        console.print("[bold]honest alternatives[/bold]")
+        for a in plan.alternatives:
+            console.print(f"  - {a}")
+    table = Table(title="effects: estimability and aliases (terms up to order 3)")
+    table.add_column("term")
+    table.add_column("df", justify="right")
+    table.add_column("averaged")
+    table.add_column("status")
+    table.add_column("aliased with (correlation)")
+    for a in d.aliases:
+        status = "clear" if a.clear else ("estimable" if a.estimable else "not estimable")
+        al = ", ".join(f"{_term(u, names)} ({r:.2f})" for u, r in a.aliases[:6])
+        if len(a.aliases) > 6:
+            al += f", … {len(a.aliases) - 6} more"
+        table.add_row(_term(a.term, names), str(a.df), "yes" if a.averaged else "no", status,
+                      al or "-")
+    console.print(table)
+    if sheet is not None:
+        c = sheet.changes
+        console.print(f"[bold]run sheet[/bold]: {len(sheet.table)} carriage runs "
+                      f"({d.runs} configurations + {len(sheet.table) - d.runs} reference runs), "
+                      f"{sheet.total_h:.1f} h over {sheet.days} days; "
+                      f"{c['ballast']} ballast, {c['attitude']} attitude changes")
+        console.print(f"ordering saves {sheet.saving_h:.1f} h against a random order "
+                      f"({sheet.random_total_h:.1f} h)")
+
+
+@app.command()
+def plan(
+    campaign: Path = typer.Argument(..., help="Campaign file (TOML)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Write the run sheet (CSV) here."),
+    runs: Optional[int] = typer.Option(None, "--runs", help="Budget of configurations "
+                                       "(default: the campaign's plan.runs)."),
+    order: Optional[int] = typer.Option(None, "--order", help="Order of the effects model the "
+                                        "plan must estimate: 1, 2 or 3 (default: plan.order)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the search and of any "
+                                       "randomisation (default: plan.seed)."),
+    randomise: Optional[bool] = typer.Option(None, "--randomise/--no-randomise",
+                                             help="Shuffle within ballast and attitude blocks."),
+    force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Build the best orthogonal plan for the campaign's levels and budget, say why it is the
+    best, and order it into a run sheet with a time estimate."""
+    from carene.doe.campaign import line_of, read_campaign
+    from carene.doe.planner import BudgetError, make_plan
+    from carene.doe.schedule import schedule
+
+    c = read_campaign(campaign)
+    budget = runs if runs is not None else c.plan.runs
+    the_order = order if order is not None else c.plan.order
+    the_seed = seed if seed is not None else c.plan.seed
+    if budget <= 0:
+        fail(f"--runs must be positive, got {budget}")
+    if the_order not in (1, 2, 3):
+        fail(f"--order must be 1, 2 or 3, got {the_order}")
+    try:
+        p = make_plan(c.factors, budget, the_order, the_seed)
+    except BudgetError as e:
+        row = None if runs is not None else line_of(c, "plan", "runs")
+        fail(str(e), str(campaign), row)
+    sheet = None
+    if c.tank is not None:
+        rnd = randomise if randomise is not None else c.plan.randomise
+        sheet = schedule(p, c.tank, randomise=rnd, seed=the_seed,
+                         reference_runs=c.plan.reference_runs)
+    if out is not None:
+        if sheet is None:
+            fail("the campaign has no [tank] section: a run sheet needs the tank's times",
+                 str(campaign))
+        write_atomic(out, sheet.table.to_csv(index=False), force)
+    if as_json:
+        summary = plan_summary(p, sheet)
+        if out is not None:
+            summary["out"] = str(out)
+        emit_json(summary)
+    else:
+        print_plan(p, sheet)
+        if out is not None:
+            console.print(f"wrote [bold]{out}[/bold]")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app, turning bad input into one line and exit status 2."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except _Fail as f:
+        typer.echo(f.err.line(), err=True)
+        return 2
+    except InputError as e:
+        typer.echo(e.line(), err=True)
+        return 2
+    except typer.Exit as e:
+        return e.exit_code
+    except SystemExit as e:  # pragma: no cover - click may still exit
+        return int(e.code or 0)
+    except KeyboardInterrupt:
+        typer.echo("error: interrupted", err=True)
+        return 130
+    except Exception as e:  # click usage errors and the like
+        import click
+
+        if isinstance(e, click.exceptions.ClickException):
+            e.show()
+            return 2
+        if isinstance(e, click.exceptions.Abort):
+            return 1
+        raise
+    return 0
+
+
+def run() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()
