@@ -42,17 +42,18 @@ def run_time_s(speed_mps, tank: Tank):
 
 
 def _serpentine(keys: np.ndarray) -> np.ndarray:
-    """Row order of integer keys, lexicographic with each inner key reversed whenever the
-    enclosing prefix has odd rank, so that consecutive rows differ in one key as often as
-    possible (the order a crew walks heel, trim and leeway settings)."""
-    k = keys[np.lexsort(keys.T[::-1])].copy()
-    order = np.lexsort(keys.T[::-1])
-    signed = k.copy()
+    """Row order of integer keys as a reflected (Gray-code) sweep: each inner key runs up or
+    down by the parity of its enclosing prefix's rank in the sweep so far, so consecutive rows
+    of a full grid differ in one key (the order a crew walks heel, trim and leeway)."""
+    signed = keys.copy()
     for col in range(1, keys.shape[1]):
-        prefix = k[:, :col]
-        rank = np.cumsum(np.r_[True, np.any(prefix[1:] != prefix[:-1], axis=1)]) - 1
-        signed[:, col] = np.where(rank % 2 == 1, -k[:, col], k[:, col])
-    return order[np.lexsort(signed.T[::-1])]
+        order = np.lexsort(signed[:, :col].T[::-1])
+        prefix = signed[order, :col]
+        rank_sorted = np.cumsum(np.r_[True, np.any(prefix[1:] != prefix[:-1], axis=1)]) - 1
+        rank = np.empty(len(keys), dtype=np.int64)
+        rank[order] = rank_sorted
+        signed[:, col] = np.where(rank % 2 == 1, -keys[:, col], keys[:, col])
+    return np.lexsort(signed.T[::-1])
 
 
 def order_configurations(frame: pd.DataFrame, randomise: bool = False, seed: int = 0) -> np.ndarray:

@@ -1,0 +1,23 @@
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("COLUMNS", "200")
+ROOT = Path(__file__).resolve().parent.parent
+SHARED = ROOT.parent / "shared"
+
+
+@pytest.fixture(scope="session")
+def default_campaign():
+    from carene.doe.campaign import read_campaign
+
+    return read_campaign(ROOT / "data" / "campaign.toml")
+
+
+@pytest.fixture(scope="session")
+def default_plan(default_campaign):
+    from carene.doe.planner import make_plan
+
+    c = default_campaign
+    return make_plan(c.factors, c.plan.runs, c.plan.order, c.plan.seed)

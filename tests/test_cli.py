@@ -1,0 +1,103 @@
+"""The command line: init, plan, --json, atomic outputs, and one-line errors with exit 2."""
+
+import json
+import re
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from carene.reports.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT = (ROOT / "data" / "campaign.toml").read_text()
+
+
+def run(args, capsys):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_init_writes_commented_campaign_and_refuses_overwrite(tmp_path, capsys):
+    code, out, _ = run(["init", tmp_path / "c"], capsys)
+    assert code == 0
+    text = (tmp_path / "c" / "campaign.toml").read_text()
+    assert text.startswith("#") and "[factors]" in text
+    code, _, err = run(["init", tmp_path / "c"], capsys)
+    assert code == 2 and "--force" in err and err.count("\n") == 1
+
+
+def test_plan_writes_run_sheet_and_json(tmp_path, capsys):
+    out_csv = tmp_path / "plan.csv"
+    code, out, err = run(["plan", ROOT / "data" / "campaign.toml", "--out", out_csv, "--json"], capsys)
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["configurations"] == 128 and summary["diagnostics"]["strength"] == 3
+    sheet = pd.read_csv(out_csv)
+    assert list(sheet.columns) == ["run", "config", "speed_mps", "heel_deg", "trim_deg",
+                                   "leeway_deg", "displacement_kg", "change", "start_h", "day"]
+    assert sheet["config"].nunique() == 128
+    assert summary["run_sheet"]["carriage_runs"] == len(sheet)
+    # No overwrite without --force; nothing left behind by the refused write.
+    before = out_csv.read_bytes()
+    code, _, err = run(["plan", ROOT / "data" / "campaign.toml", "--out", out_csv], capsys)
+    assert code == 2 and out_csv.read_bytes() == before
+    assert not list(tmp_path.glob(".plan.csv.*"))
+
+
+def test_plan_human_summary(capsys):
+    code, out, _ = run(["plan", ROOT / "data" / "campaign.toml"], capsys)
+    assert code == 0
+    assert "strength: 3" in out and "why this plan" in out and "ordering saves" in out
+
+
+def edit(old, new):
+    assert old in DEFAULT, old
+    return DEFAULT.replace(old, new, 1)
+
+
+def line_of(text, needle):
+    return next(i for i, l in enumerate(text.splitlines(), 1) if needle in l)
+
+
+BAD = [
+    ("missing factor", lambda: edit("trim_deg = [-1.0, 0.0, 1.0, 2.0]        # positive bow down\n", ""),
+     "missing factor 'trim_deg'", "[factors]"),
+    ("duplicated levels", lambda: edit("heel_deg = [0.0, 10.0, 20.0, 30.0]", "heel_deg = [0.0, 10.0, 10.0, 30.0]"),
+     "duplicated levels", "heel_deg ="),
+    ("unsorted levels", lambda: edit("heel_deg = [0.0, 10.0, 20.0, 30.0]", "heel_deg = [0.0, 20.0, 10.0, 30.0]"),
+     "ascending", "heel_deg ="),
+    ("negative speed", lambda: edit("speed_mps = [1.0, 1.5, 2.0, 2.5]", "speed_mps = [-1.0, 1.5, 2.0, 2.5]"),
+     "must be positive", "speed_mps ="),
+    ("budget below parameters", lambda: edit("runs = 128", "runs = 64"),
+     "below the 80 parameters", "runs = 64"),
+    ("unknown key", lambda: edit("seed = 1 ", "sead = 1 "), "unknown key 'sead'", "sead ="),
+    ("non-numeric", lambda: edit("leeway_deg = [0.0, 2.0, 4.0, 6.0]", 'leeway_deg = [0.0, "two", 4.0, 6.0]'),
+     "non-numeric level", "leeway_deg ="),
+    ("missing lambda", lambda: edit("scale = 2.5 ", "# scale = 2.5 "), "lacks 'scale'", "[model]"),
+    ("not toml", lambda: edit("[plan]", "[plan"), "not valid TOML", "[plan"),
+    ("speed too high for tank", lambda: edit("length_m = 140.0", "length_m = 45.0"),
+     "needs", "speed_mps ="),
+]
+
+
+@pytest.mark.parametrize("name,make,message,where", BAD, ids=[b[0] for b in BAD])
+def test_bad_campaigns_get_one_line_and_status_2(tmp_path, capsys, name, make, message, where):
+    text = make()
+    path = tmp_path / "campaign.toml"
+    path.write_text(text)
+    code, out, err = run(["plan", path], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    m = re.match(rf"error: {re.escape(str(path))}:(\d+): (.*)$", err.strip())
+    assert m, err
+    assert message in m.group(2)
+    assert int(m.group(1)) == line_of(text, where)
+
+
+def test_missing_file_and_bad_option(tmp_path, capsys):
+    code, _, err = run(["plan", tmp_path / "nope.toml"], capsys)
+    assert code == 2 and err.startswith("error: ") and "no such file" in err
+    code, _, err = run(["plan", ROOT / "data" / "campaign.toml", "--order", "4"], capsys)
+    assert code == 2 and "order" in err

@@ -1,0 +1,79 @@
+"""Generated fractions against published minimum-aberration designs and known arrays."""
+
+import numpy as np
+import pytest
+
+from carene.doe.fractions import best_fraction, design_from_generator, prime_power
+from carene.doe.properties import gwlp, strength
+
+
+def generator_2level(n, basic, gens):
+    """Generator matrix of a 2^(n-p) design: basic factors then generated ones."""
+    g = np.zeros((basic, n), dtype=int)
+    g[:, :basic] = np.eye(basic, dtype=int)
+    for j, word in enumerate(gens):
+        for letter in word:
+            g["ABCDEFGHIJ".index(letter), basic + j] = 1
+    return g
+
+
+# Published minimum-aberration 2^(n-p) designs (Chen, Sun & Wu 1993, Int. Stat. Rev. 61;
+# Wu & Hamada, Experiments, 2nd ed., table 5A): generated columns as words in the basic factors.
+PUBLISHED = [
+    (5, 4, ["ABCD"]),                  # 2^(5-1), I = ABCDE
+    (7, 5, ["ABCD", "ABDE"]),          # 2^(7-2): F = ABCD, G = ABDE
+    (8, 5, ["ABC", "ABD", "BCDE"]),    # 2^(8-3): F = ABC, G = ABD, H = BCDE
+    (9, 5, ["ABCD", "ABCE", "ABDE", "ACDE"]),  # 2^(9-4), resolution IV
+]
+
+
+@pytest.mark.parametrize("n,basic,gens", PUBLISHED)
+def test_minimum_aberration_matches_published(n, basic, gens):
+    published = gwlp(design_from_generator(generator_2level(n, basic, gens), 2, (1,) * n), [2] * n)
+    ours = best_fraction((1,) * n, 2, basic, seed=0)
+    assert ours is not None
+    np.testing.assert_allclose(ours.pattern, published, atol=1e-9)
+    np.testing.assert_allclose(gwlp(ours.codes(), [2] * n), published, atol=1e-9)
+
+
+def test_half_fraction_of_five_is_resolution_five():
+    f = best_fraction((1,) * 5, 2, 4)
+    np.testing.assert_allclose(f.pattern, [1, 0, 0, 0, 0, 1])
+    assert f.resolution == 5
+
+
+def test_oa_64_4_5_strength_3_is_the_mds_code():
+    f = best_fraction((2,) * 5, 2, 6)
+    codes = f.codes()
+    assert codes.shape == (64, 5)
+    assert strength(codes, [4] * 5) == 3
+    # Any OA(64, 4^5, 3) is the doubly extended Reed–Solomon [5,3,3] code over GF(4), unique
+    # up to isomorphism; its dual [5,2,4] is MDS with A_4 = C(5,4)(q-1) = 15 and A_5 = 0.
+    np.testing.assert_allclose(gwlp(codes, [4] * 5), [1, 0, 0, 0, 15, 0])
+
+
+def test_five_four_level_factors_in_128_runs_top_out_at_strength_3():
+    f = best_fraction((2,) * 5, 2, 7)
+    assert strength(f.codes(), [4] * 5) == 3
+
+
+def test_4cubed_2squared_in_128_runs_is_resolution_five():
+    f = best_fraction((2, 2, 2, 1, 1), 2, 7)
+    codes = f.codes()
+    assert strength(codes, [4, 4, 4, 2, 2]) == 4
+    # A single word of length 5 (what DoE.base's L128 gives).
+    np.testing.assert_allclose(gwlp(codes, [4, 4, 4, 2, 2]), [1, 0, 0, 0, 0, 1])
+
+
+def test_three_and_five_level_fractions():
+    f3 = best_fraction((1,) * 4, 3, 3)
+    assert strength(f3.codes(), [3] * 4) == 3            # 3^(4-1), I = ABCD
+    f5 = best_fraction((1,) * 6, 5, 2)
+    assert strength(f5.codes(), [5] * 6) == 2            # OA(25, 5^6, 2), as L25
+
+
+def test_prime_power():
+    assert prime_power(8) == (2, 3)
+    assert prime_power(9) == (3, 2)
+    assert prime_power(6) is None
+    assert prime_power(5) == (5, 1)

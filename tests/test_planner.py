@@ -1,0 +1,101 @@
+"""The planner's choices and the facts it must state, checked by counting."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from carene.doe.factors import Factor
+from carene.doe.planner import BudgetError, make_plan
+from carene.doe.properties import gwlp, is_uniform, strength
+
+
+def factors(levels):
+    return [Factor(f"f{i}", tuple(float(x) for x in range(s))) for i, s in enumerate(levels)]
+
+
+def test_full_factorial_when_it_fits():
+    p = make_plan(factors((3, 2, 2)), 20, order=2)
+    assert p.kind == "full factorial" and p.runs == 12
+    assert len({tuple(r) for r in p.codes}) == 12
+    assert all(a.clear for a in p.diagnostics.aliases)
+
+
+def test_default_campaign_plan(default_plan):
+    d = default_plan.diagnostics
+    assert default_plan.runs == 128 and default_plan.orthogonal
+    assert d.strength == 3 == strength(default_plan.codes, default_plan.levels)
+    assert d.balance == ((32,) * 4, (32,) * 4, (32,) * 4, (32,) * 4, (64, 64))
+    assert any("strength 4 needs a multiple of 256" in r for r in default_plan.reasons)
+    # Every order-3 table is an average over equally filled cells (strength 3)...
+    assert all(a.averaged for a in d.aliases)
+    # ...but in a fraction the order-3 tables are aliased: the diagnostics say with what.
+    assert all(a.aliases for a in d.aliases if len(a.term) == 3)
+    assert d.d_efficiency_main == pytest.approx(1.0)
+
+
+def test_128_runs_cannot_balance_a_three_level_factor():
+    p = make_plan(factors((4, 4, 3, 4, 2)), 128, order=2)
+    assert any("128 = 2^7" in r and "f2 (3 levels)" in r for r in p.reasons)
+    assert p.runs % 3 == 0 and p.runs <= 128          # the plan it does give is balanced
+    assert all(len(set(np.bincount(p.codes[:, j]))) == 1 for j in range(5))
+    assert any("f2 at 4 levels" in a and "strength 3" in a for a in p.alternatives)
+    assert any("raise the budget" in a for a in p.alternatives)
+
+
+def test_four_cubed_two_squared_is_resolution_five_in_128():
+    p = make_plan(factors((4, 4, 4, 2, 2)), 128, order=2)
+    assert p.diagnostics.strength == 4
+    np.testing.assert_allclose(p.diagnostics.gwlp, [1, 0, 0, 0, 0, 1])
+    # Resolution V: every main effect and order-2 interaction estimable.
+    assert all(a.estimable for a in p.diagnostics.aliases if len(a.term) <= 2)
+    assert p.diagnostics.d_efficiency_order2 == pytest.approx(1.0)
+
+
+def test_oa_64_for_five_four_level_factors():
+    p = make_plan(factors((4,) * 5), 64, order=1)
+    assert p.runs == 64 and p.diagnostics.strength == 3
+
+
+def test_d_optimal_when_no_orthogonal_array_fits():
+    p = make_plan(factors((3, 3, 2)), 14, order=1)
+    assert p.kind == "D-optimal" and not p.orthogonal
+    assert any("NOT orthogonal" in r for r in p.reasons)
+    assert p.runs == 14
+    assert 0 < p.diagnostics.d_efficiency_main < 1
+
+
+def test_taguchi_array_serves_six_levels():
+    p = make_plan(factors((6, 3, 3, 3)), 20, order=1)
+    assert p.kind == "orthogonal array" and "L18" in p.description
+    assert p.diagnostics.strength == 2
+
+
+def test_budget_below_parameters_is_refused():
+    with pytest.raises(BudgetError, match="below the 80 parameters"):
+        make_plan(factors((4, 4, 4, 4, 2)), 64, order=2)
+
+
+@settings(max_examples=25, deadline=None)
+@given(levels=st.lists(st.sampled_from([2, 3, 4]), min_size=2, max_size=5),
+       budget=st.integers(8, 96), seed=st.integers(0, 3))
+def test_claimed_properties_hold_by_counting(levels, budget, seed):
+    from carene.doe.properties import n_parameters
+
+    if n_parameters(levels, 1) > budget:
+        with pytest.raises(BudgetError):
+            make_plan(factors(levels), budget, order=1, seed=seed)
+        return
+    p = make_plan(factors(levels), budget, order=1, seed=seed, alternatives=False)
+    assert p.runs <= budget
+    d = p.diagnostics
+    t = d.strength
+    n = len(levels)
+    from itertools import combinations
+    for cols in combinations(range(n), min(t, n)):
+        assert is_uniform(p.codes, levels, cols)
+    if t < n:
+        assert not all(is_uniform(p.codes, levels, c) for c in combinations(range(n), t + 1))
+    np.testing.assert_allclose(d.gwlp, gwlp(p.codes, levels))
+    if p.orthogonal:
+        assert t >= 2
