@@ -31,6 +31,8 @@ app = typer.Typer(
 )
 
 console = Console()
+if not console.is_terminal:  # piped or captured: a fixed, roomy width rather than 80 columns
+    console = Console(width=160)
 
 
 class _Fail(Exception):
@@ -223,6 +225,10 @@ def plan(
     except BudgetError as e:
         row = None if runs is not None else line_of(c, "plan", "runs")
         fail(str(e), str(campaign), row)
+    notes = [f"{f.column} has negative levels: the quarter heel >= 0, leeway >= 0 is enough, "
+             "the other quadrants follow by symmetry (drag even, side force and heel and yaw "
+             "moments odd in heel and leeway jointly)"
+             for f in c.factors if f.name in ("heel", "leeway") and min(f.levels) < 0]
     sheet = None
     if c.tank is not None:
         rnd = randomise if randomise is not None else c.plan.randomise
@@ -235,11 +241,14 @@ def plan(
         write_atomic(out, sheet.table.to_csv(index=False), force)
     if as_json:
         summary = plan_summary(p, sheet)
+        summary["notes"] = notes
         if out is not None:
             summary["out"] = str(out)
         emit_json(summary)
     else:
         print_plan(p, sheet)
+        for n in notes:
+            console.print(f"[yellow]note[/yellow]: {n}")
         if out is not None:
             console.print(f"wrote [bold]{out}[/bold]")
 

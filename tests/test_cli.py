@@ -101,3 +101,11 @@ def test_missing_file_and_bad_option(tmp_path, capsys):
     assert code == 2 and err.startswith("error: ") and "no such file" in err
     code, _, err = run(["plan", ROOT / "data" / "campaign.toml", "--order", "4"], capsys)
     assert code == 2 and "order" in err
+
+
+def test_negative_heel_gets_the_quarter_space_note(tmp_path, capsys):
+    path = tmp_path / "campaign.toml"
+    path.write_text(edit("heel_deg = [0.0, 10.0, 20.0, 30.0]", "heel_deg = [-10.0, 0.0, 10.0, 20.0]"))
+    code, out, _ = run(["plan", path, "--json"], capsys)
+    assert code == 0
+    assert any("heel_deg has negative levels" in n for n in json.loads(out)["notes"])
