@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from itertools import combinations
 from itertools import product as iproduct
 from math import prod
 
@@ -82,9 +83,6 @@ class Diagnostics:
     d_efficiency_main: float
     d_efficiency_order2: float
     aliases: tuple[AliasEntry, ...]
-
-    def term_name(self, term, names) -> str:
-        return "×".join(names[i] for i in term)
 
 
 def diagnose(codes, levels, order: int) -> Diagnostics:
@@ -332,7 +330,6 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
             else:
                 nxt = best.strength + 1
                 if nxt <= len(levels):
-                    from itertools import combinations
                     need = max(prod(levels[i] for i in c) for c in combinations(range(len(levels)), nxt))
                     reasons.append(f"strength {best.strength} is the most {budget} runs allow: "
                                    f"strength {nxt} needs a multiple of {need} runs or more")
