@@ -18,12 +18,14 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/carene init $(DEMO) --force
 	$(BIN)/carene plan $(DEMO)/campaign.toml --out $(DEMO)/plan.csv --force
+	$(BIN)/carene tank $(DEMO)/campaign.toml $(DEMO)/plan.csv --out $(DEMO)/measured.csv --truth $(DEMO)/truth.csv --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plan.py
+	$(BIN)/python benchmarks/bench_delft.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -87,6 +87,7 @@ class Campaign:
     plan: PlanSettings
     tank: Tank | None
     source: str = "<campaign>"
+    virtual_tank: dict = field(default_factory=dict)
 
     def factor(self, name: str) -> Factor:
         return next(f for f in self.factors if f.name == name or f.column == name)
@@ -99,8 +100,12 @@ _HULL_KEYS = {"bwl_m": float, "tc_m": float, "draft_m": float, "cp": float, "cm"
               "keel_span_m": float, "keel_area_m2": float, "keel_tip_root_ratio": float,
               "keel_volume_m3": float, "keel_cb_depth_m": float, "keel_thickness_ratio": float,
               "keel_sweep_deg": float, "rudder_span_m": float, "rudder_area_m2": float,
-              "rudder_x_m": float, "keel_x_m": float, "form_factor": float,
-              "water": str, "water_temp_C": float}
+              "rudder_x_m": float, "keel_x_m": float, "form_factor": float}
+_VIRTUAL_KEYS = {"seed": int, "water": str, "water_temp_C": float, "temp_day_sd_C": float,
+                 "noise_rel": float, "drift_per_h": float, "bad_run_probability": float,
+                 "bad_run_size": float, "noise": dict}
+_NOISE_KEYS = {"drag_N": float, "side_force_N": float, "heel_moment_Nm": float,
+               "pitch_moment_Nm": float, "yaw_moment_Nm": float, "sinkage_mm": float}
 _PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "reference_runs": bool}
 _TANK_KEYS = {"length_m": float, "carriage_acceleration_mps2": float,
               "measuring_length_m": float, "return_speed_mps": float, "settling_time_s": float,
@@ -140,6 +145,10 @@ def _typed(value, kind, what: str):
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ValueError(f"{what} must be a whole number, got {value!r}")
+        return value
+    if kind is dict:
+        if not isinstance(value, dict):
+            raise ValueError(f"{what} must be a table, got {value!r}")
         return value
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -183,11 +192,12 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
     except tomllib.TOMLDecodeError as e:
         m = re.search(r"line (\d+)", str(e))
         raise InputError(f"not valid TOML: {e}", source, int(m.group(1)) if m else None) from None
-    allowed = {"model", "factors", "plan", "tank", "hull"}
+    allowed = {"model", "factors", "plan", "tank", "hull", "virtual_tank"}
     for key in doc:
         if key not in allowed:
             raise InputError(f"unknown section or key {key!r}; expected [model], [hull], "
-                             "[factors], [plan], [tank]", source, loc.line(key) or loc.line(None, key))
+                             "[factors], [plan], [tank], [virtual_tank]", source,
+                             loc.line(key) or loc.line(None, key))
     model = _section(doc, "model", _MODEL_KEYS, loc, source,
                      {"scale", "lwl_m", "wetted_area_m2", "displacement_kg"})
     hull = _section(doc, "hull", _HULL_KEYS, loc, source, set()) if "hull" in doc else {}
@@ -245,7 +255,38 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
             raise InputError(f"the fastest run ({vmax:g} m/s) needs {need:.1f} m of tank "
                              f"(acceleration, measuring length, deceleration) but the tank is "
                              f"{tank.length_m:g} m", source, loc.line("factors", "speed_mps"))
-    return Campaign(particulars, tuple(factors), settings, tank, source)
+    virtual = {}
+    if "virtual_tank" in doc:
+        virtual = _section(doc, "virtual_tank", _VIRTUAL_KEYS, loc, source, set())
+        if virtual.get("water", "fresh") not in ("fresh", "sea"):
+            raise InputError(f"virtual_tank.water must be 'fresh' or 'sea', got "
+                             f"{virtual['water']!r}", source, loc.line("virtual_tank", "water"))
+        for key in ("temp_day_sd_C", "noise_rel", "drift_per_h", "bad_run_probability",
+                    "bad_run_size"):
+            if virtual.get(key, 0.0) < 0:
+                raise InputError(f"virtual_tank.{key} must not be negative", source,
+                                 loc.line("virtual_tank", key))
+        if virtual.get("bad_run_probability", 0.0) > 1:
+            raise InputError("virtual_tank.bad_run_probability must be at most 1", source,
+                             loc.line("virtual_tank", "bad_run_probability"))
+        if "noise" in virtual:
+            virtual["noise"] = _section(doc["virtual_tank"], "noise", _NOISE_KEYS,
+                                        _SubLocator(loc, "virtual_tank.noise"), source, set())
+            for key, value in virtual["noise"].items():
+                if value < 0:
+                    raise InputError(f"virtual_tank.noise.{key} must not be negative", source,
+                                     loc.line("virtual_tank.noise", key))
+    return Campaign(particulars, tuple(factors), settings, tank, source, virtual)
+
+
+class _SubLocator:
+    """A locator that reads a nested table's keys under its dotted header."""
+
+    def __init__(self, loc: _Locator, header: str):
+        self.loc, self.header = loc, header
+
+    def line(self, section, key=None):
+        return self.loc.line(self.header, key)
 
 
 def read_campaign(path) -> Campaign:

@@ -26,7 +26,8 @@ import pandas as pd
 from .campaign import Tank
 from .planner import Plan
 
-__all__ = ["RunSheet", "order_configurations", "run_time_s", "schedule", "RUN_SHEET_COLUMNS"]
+__all__ = ["RunSheet", "order_configurations", "run_time_s", "schedule", "RUN_SHEET_COLUMNS",
+           "validate_run_sheet"]
 
 RUN_SHEET_COLUMNS = ["run", "config", "speed_mps", "heel_deg", "trim_deg", "leeway_deg",
                      "displacement_kg", "change", "start_h", "day"]
@@ -212,3 +213,44 @@ def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
     rand = rng.permutation(len(frame))
     _, random_h, _, _ = _timeline(frame, [(int(r), False) for r in rand], tank, refs)
     return RunSheet(table, total_h, days, random_h, counts)
+
+
+def validate_run_sheet(frame: pd.DataFrame, factors, source: str = "<run sheet>",
+                       extra_columns=()) -> pd.DataFrame:
+    """Check a run sheet read from a file against the campaign's factors.
+
+    Missing columns, missing or non-numeric values, and factor values that are not levels of
+    the campaign are :class:`InputError` with the file and the line (header = line 1).
+    Returns the frame with numeric factor columns.
+    """
+    from .errors import InputError
+
+    need = list(RUN_SHEET_COLUMNS) + list(extra_columns)
+    missing = [c for c in need if c not in frame.columns]
+    if missing:
+        raise InputError(f"missing columns {', '.join(missing)}; expected {', '.join(need)}",
+                         source)
+    if len(frame) == 0:
+        raise InputError("no runs", source)
+    out = frame.copy()
+    numeric = ["run", "config", "start_h", "day"] + [f.column for f in factors] + \
+        [c for c in extra_columns]
+    for col in numeric:
+        values = pd.to_numeric(out[col], errors="coerce")
+        bad = np.flatnonzero(~np.isfinite(values.to_numpy(float)))
+        if bad.size:
+            raise InputError(f"{col} is missing or not a number ({out[col].iloc[bad[0]]!r})",
+                             source, int(bad[0]) + 2)
+        out[col] = values
+    for f in factors:
+        lv = np.asarray(f.levels)
+        v = out[f.column].to_numpy(float)
+        ok = np.isclose(v[:, None], lv[None, :], rtol=1e-9, atol=1e-9).any(axis=1)
+        bad = np.flatnonzero(~ok)
+        if bad.size:
+            raise InputError(f"{f.column} = {v[bad[0]]:g} is not a level of the campaign "
+                             f"({', '.join(f'{x:g}' for x in lv)})", source, int(bad[0]) + 2)
+    if (out["speed_mps"] <= 0).any():
+        row = int(np.flatnonzero(out["speed_mps"].to_numpy() <= 0)[0])
+        raise InputError("speed_mps must be positive", source, row + 2)
+    return out

@@ -56,6 +56,9 @@ def write_atomic(path: Path, text: str, force: bool) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; an output is an ordinary file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -238,7 +241,7 @@ def plan(
         if sheet is None:
             fail("the campaign has no [tank] section: a run sheet needs the tank's times",
                  str(campaign))
-        write_atomic(out, sheet.table.to_csv(index=False), force)
+        write_atomic(out, to_csv(sheet.table), force)
     if as_json:
         summary = plan_summary(p, sheet)
         summary["notes"] = notes
@@ -251,6 +254,87 @@ def plan(
             console.print(f"[yellow]note[/yellow]: {n}")
         if out is not None:
             console.print(f"wrote [bold]{out}[/bold]")
+
+
+# ---------------------------------------------------------------------------------------- tank
+
+def read_csv(path: Path):
+    """Read a CSV a person or an acquisition system wrote; faults are one-line errors."""
+    import pandas as pd
+
+    try:
+        return pd.read_csv(path)
+    except FileNotFoundError:
+        fail("no such file", str(path))
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
+        fail(f"not a readable CSV: {str(e).splitlines()[0]}", str(path))
+
+
+def to_csv(frame) -> str:
+    return frame.to_csv(index=False, float_format="%.6g")
+
+
+@app.command()
+def tank(
+    campaign: Path = typer.Argument(..., help="Campaign file (TOML) with [hull] and [tank]."),
+    plan_csv: Path = typer.Argument(..., help="Run sheet from `carene plan`."),
+    out: Path = typer.Option(..., "--out", help="Write the measurements (CSV) here."),
+    truth: Optional[Path] = typer.Option(None, "--truth", help="Also write the truth behind "
+                                         "every run (true forces, faults applied)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the imperfections "
+                                       "(default: virtual_tank.seed)."),
+    perfect: bool = typer.Option(False, "--perfect", help="No noise, drift, bad runs or "
+                                 "temperature changes: measure the truth itself."),
+    force: bool = typer.Option(False, "--force", help="Overwrite outputs that exist."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Test a run sheet in the virtual towing tank: a Delft (DSYHS) hull at model scale,
+    semi-captive with heave free, with dynamometer noise, drift, temperature changes between
+    days and the occasional bad run."""
+    from carene.doe.campaign import read_campaign
+    from carene.doe.schedule import validate_run_sheet
+    from carene.sim.delft import DelftHull
+    from carene.sim.tank import TankFaults, tow_run_sheet
+
+    c = read_campaign(campaign)
+    if c.tank is None:
+        fail("the campaign has no [tank] section: the virtual tank needs the tank", str(campaign))
+    try:
+        hull = DelftHull.from_particulars(c.model)
+    except ValueError as e:
+        fail(str(e), str(campaign))
+    sheet = validate_run_sheet(read_csv(plan_csv), c.factors, str(plan_csv))
+    faults = TankFaults.perfect(c.virtual_tank.get("water_temp_C", 15.0),
+                                c.virtual_tank.get("water", "fresh")) if perfect \
+        else TankFaults.from_campaign(c.virtual_tank, seed)
+    try:
+        measured, truth_frame = tow_run_sheet(sheet, hull, faults)
+    except ValueError as e:
+        fail(str(e), str(campaign))
+    write_atomic(out, to_csv(measured), force)
+    if truth is not None:
+        write_atomic(truth, to_csv(truth_frame), force)
+    summary = {
+        "runs": int(len(measured)),
+        "days": int(measured["day"].max()),
+        "water": faults.water,
+        "water_temp_C": sorted(set(float(t) for t in measured["water_temp_C"])),
+        "bad_runs": [int(r) for r in truth_frame.loc[truth_frame["bad_run"], "run"]],
+        "seed": faults.seed,
+        "out": str(out),
+        "truth": str(truth) if truth else None,
+    }
+    if as_json:
+        emit_json(summary)
+    else:
+        console.print(f"tested {summary['runs']} runs over {summary['days']} days in "
+                      f"{faults.water} water at {min(summary['water_temp_C']):.2f} to "
+                      f"{max(summary['water_temp_C']):.2f} °C; "
+                      f"{len(summary['bad_runs'])} bad runs slipped in (the truth file says which)")
+        for name in ("drag_N", "side_force_N", "sinkage_mm"):
+            col = measured[name]
+            console.print(f"  {name:>14}: {col.min():9.3f} to {col.max():9.3f}")
+        console.print(f"wrote [bold]{out}[/bold]" + (f" and [bold]{truth}[/bold]" if truth else ""))
 
 
 def main(argv: list[str] | None = None) -> int:
