@@ -18,8 +18,8 @@ from pathlib import Path
 from .errors import InputError
 from .factors import CAMPAIGN_FACTORS, Factor
 
-__all__ = ["ModelParticulars", "PlanSettings", "Tank", "Campaign", "read_campaign",
-           "parse_campaign"]
+__all__ = ["ModelParticulars", "PlanSettings", "Tank", "Campaign", "ProhaskaRuns",
+           "read_campaign", "parse_campaign"]
 
 
 @dataclass(frozen=True)
@@ -81,6 +81,18 @@ class Tank:
 
 
 @dataclass(frozen=True)
+class ProhaskaRuns:
+    """Upright low-speed runs for the form factor (ITTC 7.5-02-02-01), added to the run sheet.
+
+    Typically 0.1 < Fn < 0.2 at zero heel and leeway, design trim and displacement.
+    """
+
+    speeds_mps: tuple[float, ...]
+    trim_deg: float = 0.0
+    displacement_kg: float | None = None
+
+
+@dataclass(frozen=True)
 class Campaign:
     model: ModelParticulars
     factors: tuple[Factor, ...]
@@ -88,6 +100,7 @@ class Campaign:
     tank: Tank | None
     source: str = "<campaign>"
     virtual_tank: dict = field(default_factory=dict)
+    prohaska: "ProhaskaRuns | None" = None
 
     def factor(self, name: str) -> Factor:
         return next(f for f in self.factors if f.name == name or f.column == name)
@@ -106,6 +119,7 @@ _VIRTUAL_KEYS = {"seed": int, "water": str, "water_temp_C": float, "temp_day_sd_
                  "bad_run_size": float, "noise": dict}
 _NOISE_KEYS = {"drag_N": float, "side_force_N": float, "heel_moment_Nm": float,
                "pitch_moment_Nm": float, "yaw_moment_Nm": float, "sinkage_mm": float}
+_PROHASKA_KEYS = {"speeds_mps": list, "trim_deg": float, "displacement_kg": float}
 _PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "reference_runs": bool}
 _TANK_KEYS = {"length_m": float, "carriage_acceleration_mps2": float,
               "measuring_length_m": float, "return_speed_mps": float, "settling_time_s": float,
@@ -146,6 +160,12 @@ def _typed(value, kind, what: str):
         if isinstance(value, bool) or not isinstance(value, int):
             raise ValueError(f"{what} must be a whole number, got {value!r}")
         return value
+    if kind is list:
+        if not isinstance(value, list) or not value or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                for v in value):
+            raise ValueError(f"{what} must be a list of numbers, got {value!r}")
+        return [float(v) for v in value]
     if kind is dict:
         if not isinstance(value, dict):
             raise ValueError(f"{what} must be a table, got {value!r}")
@@ -192,11 +212,11 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
     except tomllib.TOMLDecodeError as e:
         m = re.search(r"line (\d+)", str(e))
         raise InputError(f"not valid TOML: {e}", source, int(m.group(1)) if m else None) from None
-    allowed = {"model", "factors", "plan", "tank", "hull", "virtual_tank"}
+    allowed = {"model", "factors", "plan", "tank", "hull", "virtual_tank", "prohaska"}
     for key in doc:
         if key not in allowed:
             raise InputError(f"unknown section or key {key!r}; expected [model], [hull], "
-                             "[factors], [plan], [tank], [virtual_tank]", source,
+                             "[factors], [plan], [tank], [prohaska], [virtual_tank]", source,
                              loc.line(key) or loc.line(None, key))
     model = _section(doc, "model", _MODEL_KEYS, loc, source,
                      {"scale", "lwl_m", "wetted_area_m2", "displacement_kg"})
@@ -276,7 +296,19 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
                 if value < 0:
                     raise InputError(f"virtual_tank.noise.{key} must not be negative", source,
                                      loc.line("virtual_tank.noise", key))
-    return Campaign(particulars, tuple(factors), settings, tank, source, virtual)
+    prohaska = None
+    if "prohaska" in doc:
+        pr = _section(doc, "prohaska", _PROHASKA_KEYS, loc, source, {"speeds_mps"})
+        sp = pr["speeds_mps"]
+        if min(sp) <= 0 or len(set(sp)) != len(sp):
+            raise InputError("prohaska.speeds_mps must be distinct positive speeds", source,
+                             loc.line("prohaska", "speeds_mps"))
+        if pr.get("displacement_kg", 1.0) <= 0:
+            raise InputError("prohaska.displacement_kg must be positive", source,
+                             loc.line("prohaska", "displacement_kg"))
+        prohaska = ProhaskaRuns(tuple(sorted(sp)), pr.get("trim_deg", 0.0),
+                                pr.get("displacement_kg", particulars.displacement_kg))
+    return Campaign(particulars, tuple(factors), settings, tank, source, virtual, prohaska)
 
 
 class _SubLocator:

@@ -57,12 +57,20 @@ def _serpentine(keys: np.ndarray) -> np.ndarray:
     return np.lexsort(signed.T[::-1])
 
 
-def order_configurations(frame: pd.DataFrame, randomise: bool = False, seed: int = 0) -> np.ndarray:
-    """Row order of the configurations: ballast blocks, attitudes within, speeds within those."""
+def order_configurations(frame: pd.DataFrame, randomise: bool = False, seed: int = 0,
+                         first_ballast: float | None = None) -> np.ndarray:
+    """Row order of the configurations: ballast blocks, attitudes within, speeds within those.
+
+    ``first_ballast`` puts that displacement's block first (where the sheet already is).
+    """
     rng = np.random.default_rng(seed)
     disp = frame["displacement_kg"].to_numpy()
     out = []
-    for d in np.unique(disp):
+    blocks = list(np.unique(disp))
+    if first_ballast is not None and first_ballast in blocks:
+        blocks.remove(first_ballast)
+        blocks.insert(0, first_ballast)
+    for d in blocks:
         block = np.flatnonzero(disp == d)
         att = frame.iloc[block][_ATTITUDE].to_numpy()
         uniq, inv = np.unique(att, axis=0, return_inverse=True)
@@ -192,25 +200,44 @@ def _timeline(frame: pd.DataFrame, sequence: list[tuple[int, bool]], tank: Tank,
 
 
 def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
-             reference_runs: bool = True) -> RunSheet:
-    """Order a plan's configurations into a run sheet with start times and days."""
+             reference_runs: bool = True, prohaska=None) -> RunSheet:
+    """Order a plan's configurations into a run sheet with start times and days.
+
+    ``prohaska`` (a :class:`carene.doe.campaign.ProhaskaRuns`) adds the upright low-speed runs
+    for the form factor as a block at the start, numbered after the plan's configurations;
+    their ``change`` reads ``prohaska (...)``.
+    """
     frame = pd.DataFrame(plan.values())
     frame.insert(0, "config", np.arange(1, len(frame) + 1))
-    order = order_configurations(frame, randomise=randomise, seed=seed)
+    n_plan = len(frame)
+    first = None
+    if prohaska is not None:
+        extra = pd.DataFrame({"speed_mps": list(prohaska.speeds_mps), "heel_deg": 0.0,
+                              "trim_deg": prohaska.trim_deg, "leeway_deg": 0.0,
+                              "displacement_kg": prohaska.displacement_kg})
+        extra.insert(0, "config", np.arange(n_plan + 1, n_plan + len(extra) + 1))
+        frame = pd.concat([frame, extra], ignore_index=True)
+        first = prohaska.displacement_kg
+    order = order_configurations(frame.iloc[:n_plan], randomise=randomise, seed=seed,
+                                 first_ballast=first)
+    order = np.r_[np.arange(n_plan, len(frame)), order]
     refs = None
     if reference_runs:
-        disp = frame["displacement_kg"].to_numpy()
+        disp = frame["displacement_kg"].to_numpy()[:n_plan]
         refs = {d: _reference(frame, np.flatnonzero(disp == d)) for d in np.unique(disp)}
+        if first is not None and first not in refs:
+            refs[first] = refs[min(refs, key=lambda d: abs(d - first))]
     timeline, total_h, days, counts = _timeline(frame, [(int(r), False) for r in order], tank, refs)
     rows = [r for r, *_ in timeline]
     table = frame.iloc[rows].reset_index(drop=True)
     table.insert(0, "run", np.arange(1, len(table) + 1))
-    table["change"] = [w for _, w, _, _ in timeline]
+    table["change"] = [f"prohaska ({w})" if r >= n_plan and not w.startswith("reference") else w
+                       for r, w, _, _ in timeline]
     table["start_h"] = np.round([t for *_, t, _ in timeline], 4)
     table["day"] = [d for *_, d in timeline]
     table = table[RUN_SHEET_COLUMNS]
     rng = np.random.default_rng(seed + 1)
-    rand = rng.permutation(len(frame))
+    rand = np.r_[np.arange(n_plan, len(frame)), rng.permutation(n_plan)]
     _, random_h, _, _ = _timeline(frame, [(int(r), False) for r in rand], tank, refs)
     return RunSheet(table, total_h, days, random_h, counts)
 
@@ -242,14 +269,19 @@ def validate_run_sheet(frame: pd.DataFrame, factors, source: str = "<run sheet>"
             raise InputError(f"{col} is missing or not a number ({out[col].iloc[bad[0]]!r})",
                              source, int(bad[0]) + 2)
         out[col] = values
+    # Prohaska runs (marked in `change`) stand outside the plan's levels by design.
+    in_plan = ~out["change"].astype(str).str.startswith("prohaska").to_numpy()
     for f in factors:
         lv = np.asarray(f.levels)
         v = out[f.column].to_numpy(float)
-        ok = np.isclose(v[:, None], lv[None, :], rtol=1e-9, atol=1e-9).any(axis=1)
+        ok = np.isclose(v[:, None], lv[None, :], rtol=1e-9, atol=1e-9).any(axis=1) | ~in_plan
         bad = np.flatnonzero(~ok)
         if bad.size:
             raise InputError(f"{f.column} = {v[bad[0]]:g} is not a level of the campaign "
                              f"({', '.join(f'{x:g}' for x in lv)})", source, int(bad[0]) + 2)
+    if (out["displacement_kg"] <= 0).any():
+        row = int(np.flatnonzero(out["displacement_kg"].to_numpy() <= 0)[0])
+        raise InputError("displacement_kg must be positive", source, row + 2)
     if (out["speed_mps"] <= 0).any():
         row = int(np.flatnonzero(out["speed_mps"].to_numpy() <= 0)[0])
         raise InputError("speed_mps must be positive", source, row + 2)

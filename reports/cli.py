@@ -186,8 +186,11 @@ def print_plan(plan, sheet=None) -> None:
     console.print(table)
     if sheet is not None:
         c = sheet.changes
+        n_ref = int(sheet.table["change"].str.startswith("reference").sum())
+        n_pro = int(sheet.table["change"].str.startswith("prohaska").sum())
         console.print(f"[bold]run sheet[/bold]: {len(sheet.table)} carriage runs "
-                      f"({d.runs} configurations + {len(sheet.table) - d.runs} reference runs), "
+                      f"({d.runs} configurations + {n_ref} reference runs"
+                      + (f" + {n_pro} Prohaska runs" if n_pro else "") + "), "
                       f"{sheet.total_h:.1f} h over {sheet.days} days; "
                       f"{c['ballast']} ballast, {c['attitude']} attitude changes")
         console.print(f"ordering saves {sheet.saving_h:.1f} h against a random order "
@@ -236,7 +239,7 @@ def plan(
     if c.tank is not None:
         rnd = randomise if randomise is not None else c.plan.randomise
         sheet = schedule(p, c.tank, randomise=rnd, seed=the_seed,
-                         reference_runs=c.plan.reference_runs)
+                         reference_runs=c.plan.reference_runs, prohaska=c.prohaska)
     if out is not None:
         if sheet is None:
             fail("the campaign has no [tank] section: a run sheet needs the tank's times",

@@ -33,10 +33,12 @@ Components and their sources (coefficient tables in ``carene/data``, see ``SOURC
   the hull as a mirror, Whicker & Fehlner lift slope, zero-lift leeway with heel, keel downwash
   on the rudder, hull and heel influence factors), with a smooth stall limit ``CL_max tanh``.
 - **Induced resistance**: KS 1998 effective draft ``Te``, ``Ri = Fh^2 / (pi Te^2 q)``.
-- **Trim** (not in the DSYHS): a quadratic penalty about an optimum trim that moves from 1 deg
-  bow down at Fn 0.2 to bow up at high speed and shifts bow down with heel, as the reference
-  paper (Roncin) reports; its size, ``1e-4 (Fn/0.2)^3 rho g Vc`` per square degree, gives a
-  few per cent of drag for a degree off optimum. A model, documented as such.
+- **Trim** (not in the DSYHS): a quadratic penalty about an optimum trim that stays 1 deg bow
+  down up to Fn 0.2, moves bow up at higher speed (-1.7 deg at Fn 0.47) and shifts bow down
+  with heel (0.3 deg per 10 deg), as the reference paper (Roncin) reports. Its size per square
+  degree, ``1e-4 (Fn/0.2)^6 / (1 + (Fn/0.35)^6) rho g Vc``, is 1.5 % of drag at Fn 0.19 and
+  3.5 % at Fn 0.47, and fades like Fn^6 at low speed as wave-making does, so the low-speed
+  upright runs keep Prohaska's form. A model, documented as such.
 - **Moments and sinkage**: the side force of each surface at its centre of effort (defaults of
   the Keuning & Verwerft implementation: hull 3/4 LWL aft of the bow at Tc/3, keel 0.43 of its
   depth, rudder 0.43 of its span below its root); drag at half the canoe-body draft; the pitch
@@ -333,8 +335,10 @@ class DelftHull:
         r_upright = self._rr_upright(fn, vc, tc, s_canoe) * rhogv
         r_heel = self._rr_heel(fn, heel_rad, tc) * rhogv
         r_keel = self._rr_keel(fn, vc, tc, t_total, heel_rad) * rho * GRAVITY * g.keel_volume_m3
-        theta_opt = 1.0 - 10.0 * (fn - 0.2) + 0.03 * np.abs(heel)
-        r_trim = 1e-4 * (fn / 0.2) ** 3 * (trim - theta_opt) ** 2 * rhogv
+        theta_opt = 1.0 - 10.0 * np.maximum(fn - 0.2, 0.0) + 0.03 * np.abs(heel)
+        # Fades like Fn^6 at low speed, as wave-making does (Prohaska's form), and grows
+        # no faster than Fn^0 at high speed.
+        r_trim = 1e-4 * (fn / 0.2) ** 6 / (1.0 + (fn / 0.35) ** 6) * (trim - theta_opt) ** 2 * rhogv
         l_k, l_r, l_h = self._lift(v, heel_rad, lee, tc, rho, rud)
         side = l_k + l_r + l_h
         te = self._effective_draft(fn, heel, tc, t_total)

@@ -30,7 +30,7 @@ from .delft import DelftHull, FORCE_COLUMNS
 
 __all__ = ["TankFaults", "tow_run_sheet", "MEASURED_COLUMNS"]
 
-MEASURED_COLUMNS = FORCE_COLUMNS + ["water_temp_C"]
+MEASURED_COLUMNS = FORCE_COLUMNS + ["water_temp_C", "wetted_area_m2"]
 
 #: Dynamometer precision per channel, in the channel's unit (model scale, a 6-component
 #: yacht dynamometer of some 200 N range).
@@ -85,7 +85,8 @@ def tow_run_sheet(sheet: pd.DataFrame, hull: DelftHull, faults: TankFaults = Tan
     Returns
     -------
     measured : pandas.DataFrame
-        The run sheet's columns, then :data:`MEASURED_COLUMNS`.
+        The run sheet's columns, then :data:`MEASURED_COLUMNS` (the wetted area of each run
+        is what a tank computes from the hull's lines at that heel and displacement).
     truth : pandas.DataFrame
         The run sheet's columns, the true values of the channels, the water, the faults
         applied to each run (``bad_run``, drift) and the force components.
@@ -130,6 +131,8 @@ def tow_run_sheet(sheet: pd.DataFrame, hull: DelftHull, faults: TankFaults = Tan
     for col in FORCE_COLUMNS:
         meas[col] = np.round(measured[col], 5)
     meas["water_temp_C"] = run_temp
+    # The tank's hydrostatics give the wetted area of each run (heel and displacement).
+    meas["wetted_area_m2"] = np.round(true["wetted_area_m2"].to_numpy(), 6)
     truth = sheet.reset_index(drop=True).copy()
     for col in true.columns:
         truth[col] = true[col].to_numpy()

@@ -37,7 +37,11 @@ def test_plan_writes_run_sheet_and_json(tmp_path, capsys):
     sheet = pd.read_csv(out_csv)
     assert list(sheet.columns) == ["run", "config", "speed_mps", "heel_deg", "trim_deg",
                                    "leeway_deg", "displacement_kg", "change", "start_h", "day"]
-    assert sheet["config"].nunique() == 128
+    pro = sheet["change"].str.startswith("prohaska")
+    assert sheet.loc[~pro, "config"].nunique() == 128
+    # The campaign's Prohaska runs: upright, one run each, numbered after the plan.
+    assert sorted(sheet.loc[pro, "config"]) == list(range(129, 137))
+    assert (sheet.loc[pro, ["heel_deg", "leeway_deg"]] == 0).all().all()
     assert summary["run_sheet"]["carriage_runs"] == len(sheet)
     # No overwrite without --force; nothing left behind by the refused write.
     before = out_csv.read_bytes()
