@@ -19,6 +19,7 @@ demo: $(STAMP)
 	$(BIN)/carene init $(DEMO) --force
 	$(BIN)/carene plan $(DEMO)/campaign.toml --out $(DEMO)/plan.csv --force
 	$(BIN)/carene tank $(DEMO)/campaign.toml $(DEMO)/plan.csv --out $(DEMO)/measured.csv --truth $(DEMO)/truth.csv --force
+	$(BIN)/carene scale $(DEMO)/campaign.toml $(DEMO)/measured.csv --out $(DEMO)/fullscale.csv --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -67,6 +67,8 @@ class Tank:
         Set-up change times before a run.
     day_hours : float
         Working hours a day.
+    water : {"fresh", "sea"}
+        The tank's water (its temperature is measured run by run).
     """
 
     length_m: float
@@ -78,6 +80,7 @@ class Tank:
     attitude_change_s: float
     ballast_change_s: float
     day_hours: float
+    water: str = "fresh"
 
 
 @dataclass(frozen=True)
@@ -114,7 +117,7 @@ _HULL_KEYS = {"bwl_m": float, "tc_m": float, "draft_m": float, "cp": float, "cm"
               "keel_volume_m3": float, "keel_cb_depth_m": float, "keel_thickness_ratio": float,
               "keel_sweep_deg": float, "rudder_span_m": float, "rudder_area_m2": float,
               "rudder_x_m": float, "keel_x_m": float, "form_factor": float}
-_VIRTUAL_KEYS = {"seed": int, "water": str, "water_temp_C": float, "temp_day_sd_C": float,
+_VIRTUAL_KEYS = {"seed": int, "water_temp_C": float, "temp_day_sd_C": float,
                  "noise_rel": float, "drift_per_h": float, "bad_run_probability": float,
                  "bad_run_size": float, "noise": dict}
 _NOISE_KEYS = {"drag_N": float, "side_force_N": float, "heel_moment_Nm": float,
@@ -124,7 +127,7 @@ _PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "refere
 _TANK_KEYS = {"length_m": float, "carriage_acceleration_mps2": float,
               "measuring_length_m": float, "return_speed_mps": float, "settling_time_s": float,
               "speed_change_s": float, "attitude_change_s": float, "ballast_change_s": float,
-              "day_hours": float}
+              "day_hours": float, "water": str}
 _POSITIVE = {"scale", "lwl_m", "wetted_area_m2", "displacement_kg", "length_m",
              "carriage_acceleration_mps2", "measuring_length_m", "return_speed_mps",
              "day_hours", "runs"}
@@ -264,7 +267,10 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
 
     tank = None
     if "tank" in doc:
-        t = _section(doc, "tank", _TANK_KEYS, loc, source, set(_TANK_KEYS))
+        t = _section(doc, "tank", _TANK_KEYS, loc, source, set(_TANK_KEYS) - {"water"})
+        if t.get("water", "fresh") not in ("fresh", "sea"):
+            raise InputError(f"tank.water must be 'fresh' or 'sea', got {t['water']!r}", source,
+                             loc.line("tank", "water"))
         tank = Tank(**t)
         if tank.measuring_length_m >= tank.length_m:
             raise InputError("tank.measuring_length_m must be shorter than tank.length_m", source,
@@ -278,9 +284,6 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
     virtual = {}
     if "virtual_tank" in doc:
         virtual = _section(doc, "virtual_tank", _VIRTUAL_KEYS, loc, source, set())
-        if virtual.get("water", "fresh") not in ("fresh", "sea"):
-            raise InputError(f"virtual_tank.water must be 'fresh' or 'sea', got "
-                             f"{virtual['water']!r}", source, loc.line("virtual_tank", "water"))
         for key in ("temp_day_sd_C", "noise_rel", "drift_per_h", "bad_run_probability",
                     "bad_run_size"):
             if virtual.get(key, 0.0) < 0:

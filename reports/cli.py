@@ -307,9 +307,8 @@ def tank(
     except ValueError as e:
         fail(str(e), str(campaign))
     sheet = validate_run_sheet(read_csv(plan_csv), c.factors, str(plan_csv))
-    faults = TankFaults.perfect(c.virtual_tank.get("water_temp_C", 15.0),
-                                c.virtual_tank.get("water", "fresh")) if perfect \
-        else TankFaults.from_campaign(c.virtual_tank, seed)
+    faults = TankFaults.perfect(c.virtual_tank.get("water_temp_C", 15.0), c.tank.water) \
+        if perfect else TankFaults.from_campaign({**c.virtual_tank, "water": c.tank.water}, seed)
     try:
         measured, truth_frame = tow_run_sheet(sheet, hull, faults)
     except ValueError as e:
@@ -338,6 +337,128 @@ def tank(
             col = measured[name]
             console.print(f"  {name:>14}: {col.min():9.3f} to {col.max():9.3f}")
         console.print(f"wrote [bold]{out}[/bold]" + (f" and [bold]{truth}[/bold]" if truth else ""))
+
+
+# ---------------------------------------------------------------------------------------- scale
+
+@app.command()
+def scale(
+    campaign: Path = typer.Argument(..., help="Campaign file (TOML)."),
+    measured_csv: Path = typer.Argument(..., help="Measurements (from a tank or `carene tank`)."),
+    out: Path = typer.Option(..., "--out", help="Write both scales side by side (CSV) here."),
+    ship_water: str = typer.Option("sea", "--ship-water", help="Full-scale water: sea or fresh."),
+    ship_temp: float = typer.Option(15.0, "--ship-temp", help="Full-scale water temperature, °C "
+                                    "(ITTC standard: 15)."),
+    line: str = typer.Option("ittc1957", "--line", help="Friction line: ittc1957 or hughes."),
+    roughness: bool = typer.Option(False, "--roughness", help="Add the ITTC-1978 roughness "
+                                   "allowance at full scale."),
+    fn_max: float = typer.Option(0.2, "--fn-max", help="Highest Froude number of the Prohaska "
+                                 "points."),
+    per_heel: bool = typer.Option(False, "--per-heel", help="Also fit one form factor per heel "
+                                  "angle, where the runs allow."),
+    form_factor: Optional[float] = typer.Option(None, "--form-factor", help="Use this 1 + k "
+                                                "instead of Prohaska's."),
+    force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Reduce the measurements the ITTC way: flag the runs not to trust, find the form factor
+    by Prohaska, and carry every run to full scale (CT with the form factor for drag,
+    lambda^3 / lambda^4 for side force and moments)."""
+    import numpy as np
+
+    from carene.doe.campaign import read_campaign
+    from carene.doe.schedule import validate_run_sheet
+    from carene.fits.reduction import MEASUREMENT_COLUMNS, reduce_measurements
+    from carene.fits.scaling import ScaleSettings
+    from carene.fits.water import T_RANGE_C
+
+    c = read_campaign(campaign)
+    if ship_water not in ("sea", "fresh"):
+        fail(f"--ship-water must be sea or fresh, got {ship_water!r}")
+    if line not in ("ittc1957", "hughes"):
+        fail(f"--line must be ittc1957 or hughes, got {line!r}")
+    if not T_RANGE_C[0] <= ship_temp <= T_RANGE_C[1]:
+        fail(f"--ship-temp {ship_temp:g} °C is outside the formulas' range "
+             f"{T_RANGE_C[0]:g} to {T_RANGE_C[1]:g} °C")
+    if form_factor is not None and form_factor < 1.0:
+        fail(f"--form-factor must be at least 1, got {form_factor:g}")
+    frame = validate_run_sheet(read_csv(measured_csv), c.factors, str(measured_csv),
+                               extra_columns=MEASUREMENT_COLUMNS)
+    temps = frame["water_temp_C"].to_numpy(float)
+    bad_t = np.flatnonzero((temps < T_RANGE_C[0]) | (temps > T_RANGE_C[1]))
+    if bad_t.size:
+        fail(f"water_temp_C = {temps[bad_t[0]]:g} °C is outside the formulas' range "
+             f"{T_RANGE_C[0]:g} to {T_RANGE_C[1]:g} °C", str(measured_csv), int(bad_t[0]) + 2)
+    if "wetted_area_m2" in frame.columns:
+        area = frame["wetted_area_m2"].to_numpy(float)
+        bad_a = np.flatnonzero(~(area > 0))
+        if bad_a.size:
+            fail("wetted_area_m2 must be positive", str(measured_csv), int(bad_a[0]) + 2)
+    water_kind = c.tank.water if c.tank is not None else "fresh"
+    settings = ScaleSettings(c.model.scale, c.model.lwl_m, c.model.wetted_area_m2,
+                             model_water=water_kind, ship_water=ship_water,
+                             ship_temp_C=ship_temp, line=line, roughness=roughness)
+    pro = c.prohaska
+    try:
+        red = reduce_measurements(frame, settings, c.factors,
+                                  prohaska_trim_deg=pro.trim_deg if pro else None,
+                                  prohaska_displacement_kg=pro.displacement_kg if pro else None,
+                                  fn_max=fn_max, per_heel=per_heel, form_factor=form_factor)
+    except ValueError as e:
+        fail(str(e), str(measured_csv))
+    write_atomic(out, to_csv(red.table), force)
+    pr = red.prohaska
+    flagged = red.table[red.table["flag"] != ""][["run", "config", "flag"]]
+    by_speed = red.drag_by_speed()
+    summary = {
+        "form_factor": pr.form_factor, "form_factor_se": pr.form_factor_se,
+        "prohaska_slope": pr.slope, "prohaska_points": pr.n_points,
+        "prohaska_froude": [float(x) for x in pr.froude], "prohaska_r2": pr.r2,
+        "prohaska_warnings": list(pr.warnings),
+        "form_factor_used": float(red.table["form_factor"].iloc[0]),
+        "by_heel": {str(h): {"form_factor": r.form_factor, "se": r.form_factor_se,
+                             "points": r.n_points, "warnings": list(r.warnings)}
+                    for h, r in red.by_heel.items()},
+        "flagged": flagged.to_dict(orient="records"),
+        "outlier_resolution": red.checks.resolvable_error,
+        "reference_drift": red.checks.drift.to_dict(orient="records"),
+        "drag_by_speed": by_speed.to_dict(orient="records"),
+        "notes": list(red.notes), "out": str(out),
+    }
+    if as_json:
+        emit_json(summary)
+        return
+    console.print(f"[bold]form factor[/bold] (Prohaska): {pr.summary().splitlines()[0]}")
+    for w in pr.warnings:
+        console.print(f"  [yellow]warning[/yellow]: {w}")
+    if form_factor is not None:
+        console.print(f"  using the given 1 + k = {form_factor:g} instead")
+    for h, r in red.by_heel.items():
+        console.print(f"  heel {h:g}°: 1 + k = {r.form_factor:.4f} ± {r.form_factor_se:.4f} "
+                      f"({r.n_points} points{'; ' + '; '.join(r.warnings) if r.warnings else ''})")
+    console.print(f"[bold]flagged runs[/bold] (kept in the file, left out of fits): "
+                  f"{len(flagged)}; outliers are drag errors over "
+                  f"{100 * red.checks.resolvable_error:.0f} %")
+    for rec in flagged.itertuples():
+        console.print(f"  run {rec.run} (config {rec.config}): {rec.flag}")
+    if len(red.checks.drift):
+        worst = red.checks.drift.iloc[red.checks.drift["change_pct"].abs().argmax()]
+        console.print(f"reference runs: largest change within a day {worst['change_pct']:+.2f} % "
+                      f"(day {int(worst['day'])})")
+    table = Table(title=f"extrapolated drag by speed (lambda = {c.model.scale:g}, "
+                        f"{ship_water} water at {ship_temp:g} °C)")
+    for col in ("model m/s", "ship kn", "Fn", "runs", "CT model", "CT ship", "drag ship N (mean)",
+                "min", "max"):
+        table.add_column(col, justify="right")
+    for r in by_speed.itertuples():
+        table.add_row(f"{r.speed_mps:g}", f"{r.speed_kn_ship:.2f}", f"{r.froude:.3f}", str(r.runs),
+                      f"{r.ct_model_mean:.5f}", f"{r.ct_ship_mean:.5f}",
+                      f"{r.drag_N_ship_mean:.1f}", f"{r.drag_N_ship_min:.1f}",
+                      f"{r.drag_N_ship_max:.1f}")
+    console.print(table)
+    for n in red.notes:
+        console.print(f"[yellow]note[/yellow]: {n}")
+    console.print(f"wrote [bold]{out}[/bold]")
 
 
 def main(argv: list[str] | None = None) -> int:

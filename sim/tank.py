@@ -34,7 +34,7 @@ MEASURED_COLUMNS = FORCE_COLUMNS + ["water_temp_C", "wetted_area_m2"]
 
 #: Dynamometer precision per channel, in the channel's unit (model scale, a 6-component
 #: yacht dynamometer of some 200 N range).
-DEFAULT_NOISE_ABS = {"drag_N": 0.03, "side_force_N": 0.10, "heel_moment_Nm": 0.05,
+DEFAULT_NOISE_ABS = {"drag_N": 0.01, "side_force_N": 0.10, "heel_moment_Nm": 0.05,
                      "pitch_moment_Nm": 0.10, "yaw_moment_Nm": 0.05, "sinkage_mm": 0.2}
 
 
@@ -50,7 +50,7 @@ class TankFaults:
     noise_rel: float = 0.005
     drift_per_h: float = 0.5
     bad_run_probability: float = 0.02
-    bad_run_size: float = 0.15
+    bad_run_size: float = 0.30
 
     @classmethod
     def from_campaign(cls, settings: dict, seed: int | None = None) -> "TankFaults":

@@ -1,0 +1,139 @@
+"""The reduction's own checks: runs a tank engineer would not trust, flagged and kept.
+
+Two checks, each robust (median and MAD, so the faults they look for do not hide themselves):
+
+- **outliers against their neighbours**: the logarithm of drag is fitted over the plan's
+  configurations on main effects and order-2 interactions (sum-to-zero coding) by a robust
+  (Tukey bisquare) regression, so the faults do not pull the fit; a run whose deleted
+  (leave-one-out) residual exceeds ``k_sigma`` robust standard deviations is flagged
+  ``outlier`` when it also exceeds ``min_error`` (20 %). The order-2 model's own misfit sets
+  what it can see: on the default campaign it reaches 10 % at the corners of the box, so gross
+  errors are caught and subtler ones are not (the report says so). Repeated
+  configurations (reference runs) are judged against their own median the same way.
+- **drift of the reference runs**: the repeated reference configuration opens and closes each
+  day; a reference run that strays from its configuration's median by more than ``k_sigma``
+  robust deviations is flagged ``drift``, and the day-by-day change is reported.
+
+Flagged runs stay in the data with their flag; later fits leave them out by default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from carene.doe.properties import model_matrix
+
+__all__ = ["CheckReport", "check_runs"]
+
+_MAD = 1.4826
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """What the checks found.
+
+    Attributes
+    ----------
+    flags : pandas.Series
+        One entry per run: ``""``, ``"outlier"`` or ``"drift"``.
+    residual_sigma : float
+        Robust standard deviation of the deleted log-drag residuals (relative drag error).
+    resolvable_error : float
+        Smallest relative drag error flagged as an outlier.
+    drift : pandas.DataFrame
+        Per day: first and last reference drag and their change (N).
+    """
+
+    flags: pd.Series
+    residual_sigma: float
+    resolvable_error: float
+    drift: pd.DataFrame
+
+
+def _robust_sigma(r: np.ndarray) -> float:
+    r = r[np.isfinite(r)]
+    if r.size == 0:
+        return 0.0
+    return float(_MAD * np.median(np.abs(r - np.median(r))))
+
+
+def _robust_deleted_residuals(x: np.ndarray, y: np.ndarray, usable: np.ndarray,
+                              floor: float, iterations: int = 30):
+    """Tukey-bisquare M-estimate (IRLS from least squares; Huber, *Robust Statistics*, 1981),
+    then each run's deleted residual: its error against the fit of the others, so that a run
+    with leverage cannot hide its own fault. Returns (residuals, robust sigma)."""
+    w = usable.astype(float)
+    sigma = floor
+    for _ in range(iterations):
+        sw = np.sqrt(w)
+        coef, *_ = np.linalg.lstsq(x * sw[:, None], y * sw, rcond=None)
+        r = y - x @ coef
+        sigma = max(_robust_sigma(r[usable]), floor)
+        u = r / (4.685 * sigma)
+        w_new = np.where(usable & (np.abs(u) < 1), (1 - u**2) ** 2, 0.0)
+        if np.allclose(w_new, w, atol=1e-6):
+            break
+        w = w_new
+    sw = np.sqrt(w)
+    xw = x * sw[:, None]
+    pinv = np.linalg.pinv(xw.T @ xw)
+    h = np.einsum("ij,jk,ik->i", xw, pinv, xw)       # zero for runs of zero weight
+    deleted = r / np.maximum(1.0 - h, 1e-3)
+    return deleted, max(_robust_sigma(deleted[usable & (w > 0)]), floor)
+
+
+def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
+               floor_rel: float = 0.002, min_error: float = 0.2) -> CheckReport:
+    """Flag outliers and drifted reference runs in a measurement frame.
+
+    ``factors`` are the campaign's factors (their columns code the configurations);
+    ``floor_rel`` is the smallest relative scatter believed; ``min_error`` the smallest
+    relative drag error called an outlier (the order-2 model's own misfit reaches some 10 %
+    on the default campaign, so less than that cannot be told from misfit).
+    """
+    n = len(frame)
+    flags = np.array([""] * n, dtype=object)
+    change = frame["change"].astype(str)
+    in_plan = ~change.str.startswith("prohaska").to_numpy()
+    is_ref = change.str.startswith("reference").to_numpy()
+    drag = frame["drag_N"].to_numpy(float)
+    logd = np.log(np.maximum(drag, 1e-12))
+
+    # Reference (repeated) configurations against their own median.
+    drift_rows = []
+    for cfg, grp in frame[is_ref].groupby("config"):
+        idx = grp.index.to_numpy()
+        pos = np.flatnonzero(frame.index.isin(idx))
+        if len(pos) < 3:
+            continue
+        r = logd[pos] - np.median(logd[pos])
+        sigma = max(_robust_sigma(r), floor_rel)
+        bad = np.abs(r) > k_sigma * sigma
+        flags[pos[bad]] = "drift"
+    for (day, cfg), grp in frame[is_ref].groupby(["day", "config"]):
+        d = grp["drag_N"].to_numpy(float)
+        if len(d) < 2:
+            continue
+        drift_rows.append({"day": int(day), "config": int(cfg),
+                           "first_N": float(d[0]), "last_N": float(d[-1]),
+                           "change_N": float(d[-1] - d[0]),
+                           "change_pct": float(100 * (d[-1] - d[0]) / d[0]) if d[0] else np.nan})
+
+    # The plan's runs against an order-2 effects model of log drag.
+    rows = np.flatnonzero(in_plan)
+    sub = frame.iloc[rows]
+    codes = np.stack([f.codes(sub[f.column].to_numpy(float)) for f in factors], axis=1)
+    levels = [f.n_levels for f in factors]
+    x, _ = model_matrix(codes, levels, 2)
+    y = logd[rows]
+    prior = flags[rows] == ""
+    resid, sigma = _robust_deleted_residuals(x, y, prior, floor_rel)
+    threshold = max(k_sigma * sigma, np.log1p(min_error))
+    keep = prior & (np.abs(resid) <= threshold)
+    out = flags.copy()
+    out[rows[~keep & (flags[rows] == "")]] = "outlier"
+    return CheckReport(pd.Series(out, index=frame.index, name="flag"), float(sigma),
+                       float(np.expm1(threshold)), pd.DataFrame(drift_rows))

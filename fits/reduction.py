@@ -1,0 +1,109 @@
+"""The whole reduction of a campaign's measurements: checks, form factor, both scales.
+
+Order of work, as a tank engineer does it: flag the runs not to trust (:mod:`.checks`), find
+the form factor by Prohaska on the unflagged low-speed upright runs (:mod:`.prohaska`),
+optionally one per heel angle, then carry every run to full scale (:mod:`.scaling`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .checks import CheckReport, check_runs
+from .prohaska import ProhaskaResult, prohaska, prohaska_outliers
+from .scaling import ScaleSettings, model_coefficients, prohaska_points, to_full_scale
+
+__all__ = ["Reduction", "reduce_measurements", "MEASUREMENT_COLUMNS"]
+
+MEASUREMENT_COLUMNS = ["drag_N", "side_force_N", "heel_moment_Nm", "pitch_moment_Nm",
+                       "yaw_moment_Nm", "sinkage_mm", "water_temp_C"]
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """Result of :func:`reduce_measurements`.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Every run, both scales, with its ``flag``.
+    prohaska : ProhaskaResult
+    prohaska_rows : numpy.ndarray
+        Positions of the runs the form factor was fitted on.
+    by_heel : dict
+        Heel angle (deg) -> ProhaskaResult, when asked (and possible).
+    checks : CheckReport
+    settings : ScaleSettings
+    """
+
+    table: pd.DataFrame
+    prohaska: ProhaskaResult
+    prohaska_rows: np.ndarray
+    by_heel: dict
+    checks: CheckReport
+    settings: ScaleSettings
+    notes: tuple[str, ...] = field(default=())
+
+    def drag_by_speed(self) -> pd.DataFrame:
+        """Extrapolated drag by model speed over the unflagged runs (mean, min, max)."""
+        t = self.table[self.table["flag"] == ""]
+        g = t.groupby("speed_mps")
+        return pd.DataFrame({
+            "runs": g.size(),
+            "speed_kn_ship": g["speed_mps_ship"].first() / 0.514444,
+            "froude": g["froude"].first(),
+            "ct_model_mean": g["ct_model"].mean(),
+            "ct_ship_mean": g["ct_ship"].mean(),
+            "drag_N_ship_mean": g["drag_N_ship"].mean(),
+            "drag_N_ship_min": g["drag_N_ship"].min(),
+            "drag_N_ship_max": g["drag_N_ship"].max(),
+        }).reset_index()
+
+
+def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors,
+                        prohaska_trim_deg: float | None = None,
+                        prohaska_displacement_kg: float | None = None,
+                        fn_max: float = 0.2, per_heel: bool = False,
+                        form_factor: float | None = None) -> Reduction:
+    """Check, fit the form factor and scale a campaign's measurements.
+
+    ``form_factor`` overrides Prohaska (e.g. a value from another campaign). Raises
+    ValueError when fewer than two low-speed upright runs support Prohaska.
+    """
+    frame = measured.reset_index(drop=True).copy()
+    checks = check_runs(frame, factors)
+    frame["flag"] = checks.flags.to_numpy()
+    coeffs = model_coefficients(frame, settings)
+    rows = prohaska_points(frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
+                           displacement_kg=prohaska_displacement_kg)
+    if len(rows) >= 4:
+        bad = prohaska_outliers(coeffs["ct_model"].to_numpy()[rows],
+                                coeffs["cf_model"].to_numpy()[rows],
+                                coeffs["froude"].to_numpy()[rows])
+        frame.loc[frame.index[rows[bad]], "flag"] = "outlier"
+        rows = rows[~bad]
+    if len(rows) < 2:
+        raise ValueError(f"no low-speed upright runs for Prohaska: {len(rows)} unflagged runs "
+                         f"at zero heel and leeway with Fn <= {fn_max:g}; add a [prohaska] "
+                         "section to the campaign or give the form factor")
+    pr = prohaska(coeffs["ct_model"].to_numpy()[rows], coeffs["cf_model"].to_numpy()[rows],
+                  coeffs["froude"].to_numpy()[rows], coeffs["re_model"].to_numpy()[rows])
+    by_heel = {}
+    if per_heel:
+        for h in sorted(frame["heel_deg"].unique()):
+            r = prohaska_points(frame, coeffs, fn_max=fn_max, heel_deg=h)
+            if len(r) >= 2:
+                by_heel[float(h)] = prohaska(coeffs["ct_model"].to_numpy()[r],
+                                             coeffs["cf_model"].to_numpy()[r],
+                                             coeffs["froude"].to_numpy()[r],
+                                             coeffs["re_model"].to_numpy()[r])
+    k = pr.form_factor if form_factor is None else form_factor
+    table = to_full_scale(frame, settings, k)
+    notes = []
+    if "wetted_area_m2" not in measured.columns:
+        notes.append("no wetted_area_m2 column: the campaign's upright wetted area serves every "
+                     "run, heeled or not")
+    return Reduction(table, pr, rows, by_heel, checks, settings, tuple(notes))

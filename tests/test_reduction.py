@@ -1,0 +1,197 @@
+"""Reduction and scaling: Prohaska, the checks, model to full scale, bad input."""
+
+import io
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from carene.data import read_text
+from carene.fits.friction import ittc1957
+from carene.fits.prohaska import prohaska
+from carene.fits.reduction import reduce_measurements
+from carene.fits.scaling import ScaleSettings, to_full_scale, to_model_scale
+from carene.fits.water import GRAVITY, density, water
+from carene.reports.cli import main
+from carene.sim.delft import DelftHull
+from carene.sim.tank import TankFaults, tow_run_sheet
+
+ROOT = Path(__file__).resolve().parent.parent
+CAMPAIGN = ROOT / "data" / "campaign.toml"
+MEASURED = ROOT / "data" / "measured.csv"
+TRUE_FORM_FACTOR = 1.08      # the [hull] form_factor of the default campaign's virtual hull
+
+
+def run(args, capsys):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def setup(default_campaign):
+    c = default_campaign
+    s = ScaleSettings(c.model.scale, c.model.lwl_m, c.model.wetted_area_m2)
+    hull = DelftHull.from_particulars(c.model)
+    sheet = pd.read_csv(ROOT / "data" / "plan.csv")
+    return c, s, hull, sheet
+
+
+def reduce(c, s, frame):
+    return reduce_measurements(frame, s, c.factors, c.prohaska.trim_deg, c.prohaska.displacement_kg)
+
+
+def test_prohaska_recovers_the_virtual_form_factor(setup):
+    c, s, hull, sheet = setup
+    assert c.model.hull["form_factor"] == TRUE_FORM_FACTOR
+    m, _ = tow_run_sheet(sheet, hull, TankFaults.perfect())
+    exact = reduce(c, s, m).prohaska
+    assert exact.form_factor == pytest.approx(TRUE_FORM_FACTOR, abs=1e-4)
+    # With the tank's noise, drift and bad runs: within the stated uncertainty, seed by seed
+    # mostly, and never far (t with 6 degrees of freedom: 97.6 % within 3 se).
+    within = []
+    for seed in range(12):
+        m, _ = tow_run_sheet(sheet, hull, TankFaults.from_campaign(c.virtual_tank, seed))
+        pr = reduce(c, s, m).prohaska
+        within.append(abs(pr.form_factor - TRUE_FORM_FACTOR) < 3 * pr.form_factor_se)
+        assert abs(pr.form_factor - TRUE_FORM_FACTOR) < 5 * pr.form_factor_se
+    assert sum(within) >= 10
+
+
+def test_default_measurements_reduce(setup):
+    c, s, hull, sheet = setup
+    red = reduce(c, s, pd.read_csv(MEASURED))
+    pr = red.prohaska
+    assert abs(pr.form_factor - TRUE_FORM_FACTOR) < 2 * pr.form_factor_se
+    truth = pd.read_csv(ROOT / "data" / "truth.csv")
+    flagged = set(red.table.loc[red.table["flag"] != "", "run"])
+    assert flagged == set(truth.loc[truth["bad_run"], "run"])
+
+
+def test_checks_flag_nothing_in_a_perfect_tank_and_catch_gross_errors(setup):
+    c, s, hull, sheet = setup
+    m, _ = tow_run_sheet(sheet, hull, TankFaults.perfect())
+    assert (reduce(c, s, m).table["flag"] == "").all()
+    caught = total = false = 0
+    for seed in range(10):
+        m, t = tow_run_sheet(sheet, hull, TankFaults.from_campaign(c.virtual_tank, seed))
+        fl = (reduce(c, s, m).table["flag"] != "").to_numpy()
+        bad = t["bad_run"].to_numpy()
+        caught += (fl & bad).sum()
+        total += bad.sum()
+        false += (fl & ~bad).sum()
+    assert caught >= 0.85 * total and false <= 2
+
+
+def test_sysser_1_form_factor_with_laminar_warning():
+    d = pd.read_csv(io.StringIO(read_text("dsyhs_sysser01_upright_towing_resistance.csv")))
+    lwl, sc = 1.6, 0.642534
+    w = water(15.0)
+    v = d["V_m_per_s"].to_numpy()
+    fn = v / np.sqrt(GRAVITY * lwl)
+    re = v * lwl / w.nu
+    ct = d["Rt_N"].to_numpy() / (0.5 * w.rho * v**2 * sc)
+    low = fn <= 0.2 + 1e-9
+    pr = prohaska(ct[low], ittc1957(re[low]), fn[low], re[low])
+    # Shared data notes, sec. 9: CT/CF = 0.958, 1.116, 1.202 at Fn 0.10/0.15/0.20 and a line
+    # through them with 1 + k = 0.990, c = 0.652.
+    np.testing.assert_allclose(pr.ct_over_cf, [0.958, 1.116, 1.202], atol=2e-3)
+    assert pr.form_factor == pytest.approx(0.990, abs=3e-3)
+    assert pr.slope == pytest.approx(0.652, rel=0.02)
+    text = " ".join(pr.warnings)
+    assert "laminar flow" in text and "only 3 points" in text and "below 1" in text
+
+
+def test_full_scale_drag_agrees_with_the_delft_hull_at_full_scale(setup):
+    c, s, hull, sheet = setup
+    m, t = tow_run_sheet(sheet, hull, TankFaults.perfect())
+    red = reduce(c, s, m)
+    full = red.table
+    ship = hull.scaled(c.model.scale)
+    ws = water(15.0, "sea")
+    direct = ship.forces(full["speed_mps_ship"], full["heel_deg"], full["trim_deg"],
+                         full["leeway_deg"], full["displacement_kg_ship"], ws)
+    rel = (full["drag_N_ship"].to_numpy() - direct["drag_N"].to_numpy()) / direct["drag_N"].to_numpy()
+    assert np.max(np.abs(rel)) < 0.01
+    for col in ("side_force_N", "heel_moment_Nm", "yaw_moment_Nm", "sinkage_mm"):
+        np.testing.assert_allclose(full[col + "_ship"], direct[col], rtol=1e-4, atol=1e-3)
+
+
+def test_scaling_round_trip(setup):
+    c, s, hull, sheet = setup
+    for settings in (s, ScaleSettings(3.7, 2.0, 1.5, line="hughes", roughness=True,
+                                      ship_temp_C=22.0)):
+        m = pd.read_csv(MEASURED)
+        full = to_full_scale(m, settings, 1.07)
+        back = to_model_scale(full, settings, 1.07)
+        for col in ("speed_mps", "displacement_kg", "drag_N", "side_force_N", "heel_moment_Nm",
+                    "pitch_moment_Nm", "yaw_moment_Nm", "sinkage_mm"):
+            np.testing.assert_allclose(back[col], m[col], rtol=1e-10, atol=1e-10)
+
+
+def test_scaling_laws(setup):
+    c, s, hull, sheet = setup
+    m = pd.read_csv(MEASURED)
+    full = to_full_scale(m, s, 1.08)
+    lam = s.scale
+    ratio = density(15.0, "sea") / density(m["water_temp_C"].to_numpy(), "fresh")
+    np.testing.assert_allclose(full["speed_mps_ship"], m["speed_mps"] * np.sqrt(lam))
+    np.testing.assert_allclose(full["side_force_N_ship"], m["side_force_N"] * lam**3 * ratio)
+    np.testing.assert_allclose(full["yaw_moment_Nm_ship"], m["yaw_moment_Nm"] * lam**4 * ratio)
+    np.testing.assert_allclose(full["displacement_kg_ship"], m["displacement_kg"] * lam**3 * ratio)
+    np.testing.assert_allclose(full["cr_ship"], full["cr_model"], rtol=1e-10)  # CR is Froude's
+    assert (full["ct_ship"] < full["ct_model"]).all()
+
+
+def test_cli_scale(tmp_path, capsys):
+    out = tmp_path / "full.csv"
+    code, stdout, err = run(["scale", CAMPAIGN, MEASURED, "--out", out, "--json"], capsys)
+    assert code == 0, err
+    summary = json.loads(stdout)
+    assert abs(summary["form_factor"] - TRUE_FORM_FACTOR) < 2 * summary["form_factor_se"]
+    full = pd.read_csv(out, keep_default_na=False)
+    assert {"drag_N_ship", "ct_model", "ct_ship", "cf_model", "cf_ship", "cy", "flag"} <= set(full.columns)
+    assert len(full) == len(pd.read_csv(MEASURED))       # flagged runs kept
+    code, stdout, _ = run(["scale", CAMPAIGN, MEASURED, "--out", tmp_path / "b.csv"], capsys)
+    assert code == 0 and "form factor" in stdout and "extrapolated drag by speed" in stdout
+
+
+def bad_measurements(change):
+    m = pd.read_csv(MEASURED)
+    return change(m)
+
+
+BAD = [
+    ("missing column", lambda m: m.drop(columns=["drag_N"]), "missing columns drag_N", None),
+    ("zero speed", lambda m: m.assign(speed_mps=m["speed_mps"].where(m.index != 4, 0.0)),
+     "speed_mps must be positive", 6),
+    ("negative speed", lambda m: m.assign(speed_mps=m["speed_mps"].where(m.index != 2, -0.5)),
+     "speed_mps must be positive", 4),
+    ("hot water", lambda m: m.assign(water_temp_C=m["water_temp_C"].where(m.index != 10, 55.0)),
+     "outside the formulas' range", 12),
+    ("no prohaska runs", lambda m: m[~(m["change"].str.startswith("prohaska")
+                                       | ((m["heel_deg"] == 0) & (m["leeway_deg"] == 0)))],
+     "no low-speed upright runs for Prohaska", None),
+]
+
+
+@pytest.mark.parametrize("name,change,message,row", BAD, ids=[b[0] for b in BAD])
+def test_bad_measurements(tmp_path, capsys, name, change, message, row):
+    path = tmp_path / "measured.csv"
+    bad_measurements(change).to_csv(path, index=False)
+    code, _, err = run(["scale", CAMPAIGN, path, "--out", tmp_path / "f.csv"], capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    where = re.escape(str(path)) + (f":{row}" if row else "")
+    assert re.match(rf"error: {where}: ", err), err
+    assert message in err
+
+
+def test_campaign_without_lambda(tmp_path, capsys):
+    text = CAMPAIGN.read_text().replace("scale = 2.5 ", "# scale = 2.5 ")
+    path = tmp_path / "campaign.toml"
+    path.write_text(text)
+    code, _, err = run(["scale", path, MEASURED, "--out", tmp_path / "f.csv"], capsys)
+    assert code == 2 and "lacks 'scale'" in err and err.startswith(f"error: {path}:")
