@@ -21,3 +21,16 @@ def default_plan(default_campaign):
 
     c = default_campaign
     return make_plan(c.factors, c.plan.runs, c.plan.order, c.plan.seed)
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run the carene command line in-process: returns (exit status, stdout, stderr)."""
+    from carene.reports.cli import main
+
+    def run(*args):
+        code = main([str(a) for a in args])
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return run

@@ -7,30 +7,24 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from carene.reports.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "data" / "campaign.toml").read_text()
 
 
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
-
-def test_init_writes_commented_campaign_and_refuses_overwrite(tmp_path, capsys):
-    code, out, _ = run(["init", tmp_path / "c"], capsys)
+def test_init_writes_commented_campaign_and_refuses_overwrite(tmp_path, cli):
+    code, out, _ = cli("init", tmp_path / "c")
     assert code == 0
     text = (tmp_path / "c" / "campaign.toml").read_text()
     assert text.startswith("#") and "[factors]" in text
-    code, _, err = run(["init", tmp_path / "c"], capsys)
+    code, _, err = cli("init", tmp_path / "c")
     assert code == 2 and "--force" in err and err.count("\n") == 1
 
 
-def test_plan_writes_run_sheet_and_json(tmp_path, capsys):
+def test_plan_writes_run_sheet_and_json(tmp_path, cli):
     out_csv = tmp_path / "plan.csv"
-    code, out, err = run(["plan", ROOT / "data" / "campaign.toml", "--out", out_csv, "--json"], capsys)
+    code, out, err = cli("plan", ROOT / "data" / "campaign.toml", "--out", out_csv, "--json")
     assert code == 0, err
     summary = json.loads(out)
     assert summary["configurations"] == 128 and summary["diagnostics"]["strength"] == 3
@@ -45,13 +39,13 @@ def test_plan_writes_run_sheet_and_json(tmp_path, capsys):
     assert summary["run_sheet"]["carriage_runs"] == len(sheet)
     # No overwrite without --force; nothing left behind by the refused write.
     before = out_csv.read_bytes()
-    code, _, err = run(["plan", ROOT / "data" / "campaign.toml", "--out", out_csv], capsys)
+    code, _, err = cli("plan", ROOT / "data" / "campaign.toml", "--out", out_csv)
     assert code == 2 and out_csv.read_bytes() == before
     assert not list(tmp_path.glob(".plan.csv.*"))
 
 
-def test_plan_human_summary(capsys):
-    code, out, _ = run(["plan", ROOT / "data" / "campaign.toml"], capsys)
+def test_plan_human_summary(cli):
+    code, out, _ = cli("plan", ROOT / "data" / "campaign.toml")
     assert code == 0
     assert "strength: 3" in out and "why this plan" in out and "ordering saves" in out
 
@@ -87,11 +81,11 @@ BAD = [
 
 
 @pytest.mark.parametrize("name,make,message,where", BAD, ids=[b[0] for b in BAD])
-def test_bad_campaigns_get_one_line_and_status_2(tmp_path, capsys, name, make, message, where):
+def test_bad_campaigns_get_one_line_and_status_2(tmp_path, cli, name, make, message, where):
     text = make()
     path = tmp_path / "campaign.toml"
     path.write_text(text)
-    code, out, err = run(["plan", path], capsys)
+    code, out, err = cli("plan", path)
     assert code == 2
     assert err.count("\n") == 1 and "Traceback" not in err
     m = re.match(rf"error: {re.escape(str(path))}:(\d+): (.*)$", err.strip())
@@ -100,16 +94,16 @@ def test_bad_campaigns_get_one_line_and_status_2(tmp_path, capsys, name, make, m
     assert int(m.group(1)) == line_of(text, where)
 
 
-def test_missing_file_and_bad_option(tmp_path, capsys):
-    code, _, err = run(["plan", tmp_path / "nope.toml"], capsys)
+def test_missing_file_and_bad_option(tmp_path, cli):
+    code, _, err = cli("plan", tmp_path / "nope.toml")
     assert code == 2 and err.startswith("error: ") and "no such file" in err
-    code, _, err = run(["plan", ROOT / "data" / "campaign.toml", "--order", "4"], capsys)
+    code, _, err = cli("plan", ROOT / "data" / "campaign.toml", "--order", "4")
     assert code == 2 and "order" in err
 
 
-def test_negative_heel_gets_the_quarter_space_note(tmp_path, capsys):
+def test_negative_heel_gets_the_quarter_space_note(tmp_path, cli):
     path = tmp_path / "campaign.toml"
     path.write_text(edit("heel_deg = [0.0, 10.0, 20.0, 30.0]", "heel_deg = [-10.0, 0.0, 10.0, 20.0]"))
-    code, out, _ = run(["plan", path, "--json"], capsys)
+    code, out, _ = cli("plan", path, "--json")
     assert code == 0
     assert any("heel_deg has negative levels" in n for n in json.loads(out)["notes"])

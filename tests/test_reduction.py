@@ -15,7 +15,6 @@ from carene.fits.prohaska import prohaska
 from carene.fits.reduction import reduce_measurements
 from carene.fits.scaling import ScaleSettings, to_full_scale, to_model_scale
 from carene.fits.water import GRAVITY, density, water
-from carene.reports.cli import main
 from carene.sim.delft import DelftHull
 from carene.sim.tank import TankFaults, tow_run_sheet
 
@@ -24,11 +23,6 @@ CAMPAIGN = ROOT / "data" / "campaign.toml"
 MEASURED = ROOT / "data" / "measured.csv"
 TRUE_FORM_FACTOR = 1.08      # the [hull] form_factor of the default campaign's virtual hull
 
-
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture(scope="module")
@@ -146,16 +140,16 @@ def test_scaling_laws(setup):
     assert (full["ct_ship"] < full["ct_model"]).all()
 
 
-def test_cli_scale(tmp_path, capsys):
+def test_cli_scale(tmp_path, cli):
     out = tmp_path / "full.csv"
-    code, stdout, err = run(["scale", CAMPAIGN, MEASURED, "--out", out, "--json"], capsys)
+    code, stdout, err = cli("scale", CAMPAIGN, MEASURED, "--out", out, "--json")
     assert code == 0, err
     summary = json.loads(stdout)
     assert abs(summary["form_factor"] - TRUE_FORM_FACTOR) < 2 * summary["form_factor_se"]
     full = pd.read_csv(out, keep_default_na=False)
     assert {"drag_N_ship", "ct_model", "ct_ship", "cf_model", "cf_ship", "cy", "flag"} <= set(full.columns)
     assert len(full) == len(pd.read_csv(MEASURED))       # flagged runs kept
-    code, stdout, _ = run(["scale", CAMPAIGN, MEASURED, "--out", tmp_path / "b.csv"], capsys)
+    code, stdout, _ = cli("scale", CAMPAIGN, MEASURED, "--out", tmp_path / "b.csv")
     assert code == 0 and "form factor" in stdout and "extrapolated drag by speed" in stdout
 
 
@@ -179,19 +173,19 @@ BAD = [
 
 
 @pytest.mark.parametrize("name,change,message,row", BAD, ids=[b[0] for b in BAD])
-def test_bad_measurements(tmp_path, capsys, name, change, message, row):
+def test_bad_measurements(tmp_path, cli, name, change, message, row):
     path = tmp_path / "measured.csv"
     bad_measurements(change).to_csv(path, index=False)
-    code, _, err = run(["scale", CAMPAIGN, path, "--out", tmp_path / "f.csv"], capsys)
+    code, _, err = cli("scale", CAMPAIGN, path, "--out", tmp_path / "f.csv")
     assert code == 2 and err.count("\n") == 1, err
     where = re.escape(str(path)) + (f":{row}" if row else "")
     assert re.match(rf"error: {where}: ", err), err
     assert message in err
 
 
-def test_campaign_without_lambda(tmp_path, capsys):
+def test_campaign_without_lambda(tmp_path, cli):
     text = CAMPAIGN.read_text().replace("scale = 2.5 ", "# scale = 2.5 ")
     path = tmp_path / "campaign.toml"
     path.write_text(text)
-    code, _, err = run(["scale", path, MEASURED, "--out", tmp_path / "f.csv"], capsys)
+    code, _, err = cli("scale", path, MEASURED, "--out", tmp_path / "f.csv")
     assert code == 2 and "lacks 'scale'" in err and err.startswith(f"error: {path}:")

@@ -9,7 +9,6 @@ import pandas as pd
 import pytest
 
 from carene.doe.schedule import RUN_SHEET_COLUMNS
-from carene.reports.cli import main
 from carene.sim.delft import DelftHull, FORCE_COLUMNS
 from carene.sim.tank import MEASURED_COLUMNS, TankFaults, tow_run_sheet as run_tank
 
@@ -17,11 +16,6 @@ ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGN = ROOT / "data" / "campaign.toml"
 PLAN = ROOT / "data" / "plan.csv"
 
-
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture(scope="module")
@@ -34,26 +28,26 @@ def sheet():
     return pd.read_csv(PLAN)
 
 
-def test_cli_writes_schema_and_same_seed_same_file(tmp_path, capsys):
+def test_cli_writes_schema_and_same_seed_same_file(tmp_path, cli):
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
     for out in (a, b):
-        code, _, err = run(["tank", CAMPAIGN, PLAN, "--out", out, "--truth", tmp_path / f"t{out.name}"], capsys)
+        code, _, err = cli("tank", CAMPAIGN, PLAN, "--out", out, "--truth", tmp_path / f"t{out.name}")
         assert code == 0, err
     assert a.read_bytes() == b.read_bytes()
     m = pd.read_csv(a)
     assert list(m.columns) == RUN_SHEET_COLUMNS + MEASURED_COLUMNS
-    code, out, _ = run(["tank", CAMPAIGN, PLAN, "--out", tmp_path / "c.csv", "--seed", "99", "--json"], capsys)
+    code, out, _ = cli("tank", CAMPAIGN, PLAN, "--out", tmp_path / "c.csv", "--seed", "99", "--json")
     assert code == 0 and json.loads(out)["seed"] == 99
     assert (tmp_path / "c.csv").read_bytes() != a.read_bytes()
 
 
-def test_embedded_measurements_regenerate(tmp_path, capsys):
+def test_embedded_measurements_regenerate(tmp_path, cli):
     """data/measured.csv is what scripts/make_default_data.py makes from data/campaign.toml."""
-    code, _, err = run(["plan", CAMPAIGN, "--out", tmp_path / "plan.csv", "--json"], capsys)
+    code, _, err = cli("plan", CAMPAIGN, "--out", tmp_path / "plan.csv", "--json")
     assert code == 0, err
     assert (tmp_path / "plan.csv").read_bytes() == PLAN.read_bytes()
-    code, _, err = run(["tank", CAMPAIGN, PLAN, "--out", tmp_path / "m.csv", "--truth",
-                        tmp_path / "t.csv"], capsys)
+    code, _, err = cli("tank", CAMPAIGN, PLAN, "--out", tmp_path / "m.csv", "--truth",
+                        tmp_path / "t.csv")
     assert code == 0, err
     assert (tmp_path / "m.csv").read_bytes() == (ROOT / "data" / "measured.csv").read_bytes()
     assert (tmp_path / "t.csv").read_bytes() == (ROOT / "data" / "truth.csv").read_bytes()
@@ -121,10 +115,10 @@ BAD_PLANS = [
 
 
 @pytest.mark.parametrize("name,change,message,row", BAD_PLANS, ids=[b[0] for b in BAD_PLANS])
-def test_bad_plans(tmp_path, capsys, sheet, name, change, message, row):
+def test_bad_plans(tmp_path, cli, sheet, name, change, message, row):
     path = tmp_path / "plan.csv"
     change(sheet).to_csv(path, index=False)
-    code, _, err = run(["tank", CAMPAIGN, path, "--out", tmp_path / "m.csv"], capsys)
+    code, _, err = cli("tank", CAMPAIGN, path, "--out", tmp_path / "m.csv")
     assert code == 2 and err.count("\n") == 1
     where = re.escape(str(path)) + (f":{row}" if row else "")
     assert re.match(rf"error: {where}: ", err), err
@@ -132,10 +126,10 @@ def test_bad_plans(tmp_path, capsys, sheet, name, change, message, row):
     assert not (tmp_path / "m.csv").exists()
 
 
-def test_campaign_without_tank_section(tmp_path, capsys):
+def test_campaign_without_tank_section(tmp_path, cli):
     text = CAMPAIGN.read_text()
     cut = text[:text.index("[tank]")] + text[text.index("[virtual_tank]"):]
     path = tmp_path / "campaign.toml"
     path.write_text(cut)
-    code, _, err = run(["tank", path, PLAN, "--out", tmp_path / "m.csv"], capsys)
+    code, _, err = cli("tank", path, PLAN, "--out", tmp_path / "m.csv")
     assert code == 2 and "no [tank] section" in err and err.startswith(f"error: {path}")
