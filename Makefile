@@ -20,6 +20,7 @@ demo: $(STAMP)
 	$(BIN)/carene plan $(DEMO)/campaign.toml --out $(DEMO)/plan.csv --force
 	$(BIN)/carene tank $(DEMO)/campaign.toml $(DEMO)/plan.csv --out $(DEMO)/measured.csv --truth $(DEMO)/truth.csv --force
 	$(BIN)/carene scale $(DEMO)/campaign.toml $(DEMO)/measured.csv --out $(DEMO)/fullscale.csv --force
+	$(BIN)/carene fit $(DEMO)/campaign.toml $(DEMO)/fullscale.csv --order 3 --out $(DEMO)/hull.json --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
@@ -27,6 +28,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plan.py
 	$(BIN)/python benchmarks/bench_delft.py
+	$(BIN)/python benchmarks/bench_fit.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

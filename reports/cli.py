@@ -461,6 +461,200 @@ def scale(
     console.print(f"wrote [bold]{out}[/bold]")
 
 
+# ---------------------------------------------------------------------------------------- fit
+
+DEFAULT_RESPONSES = ["ct", "drag_N", "side_force_N", "heel_moment_Nm", "pitch_moment_Nm",
+                     "yaw_moment_Nm", "sinkage_mm"]
+_UNITS = {"drag_N": "N", "side_force_N": "N", "heel_moment_Nm": "N m", "pitch_moment_Nm": "N m",
+          "yaw_moment_Nm": "N m", "sinkage_mm": "mm"}
+
+
+def _print_error_table(et, unit: str) -> None:
+    norm = "relative error" if et.normalisation == "relative" else \
+        f"error / response range ({et.range_:.4g} {unit})"
+    table = Table(title=f"{et.response}: {norm}")
+    table.add_column("")
+    table.add_column("")
+    for col in et.in_sample.columns:
+        table.add_column(col, justify="right")
+    for label, frame in (("in sample", et.in_sample), (f"{et.folds}-fold CV", et.cross_validated)):
+        for i, (stat, row) in enumerate(frame.iterrows()):
+            pct = stat.endswith("%")
+            cells = [f"{v:.2f} %" if pct else f"{v:.4g}" for v in row]
+            if label == "in sample" and stat.startswith("mean |rel"):
+                cells = [c + (" (saturated)" if sat else "") for c, sat in zip(cells, et.saturated)]
+            name = stat.replace("mean |error|", f"mean |error| {unit}").replace("std error", f"std error {unit}")
+            table.add_row(label if i == 0 else "", name, *cells)
+    console.print(table)
+    if et.precision is not None:
+        console.print(f"  dynamometer's stated precision: {et.precision:.3g} {unit}")
+
+
+@app.command()
+def fit(
+    campaign: Path = typer.Argument(..., help="Campaign file (TOML)."),
+    fullscale_csv: Path = typer.Argument(..., help="Reduced measurements (`carene scale`)."),
+    out: Path = typer.Option(..., "--out", help="Write the fitted hull (JSON) here."),
+    order: int = typer.Option(3, "--order", help="Highest order of interactions: 1, 2 or 3."),
+    scale_: str = typer.Option("ship", "--scale", help="Fit at ship or model scale."),
+    responses: Optional[str] = typer.Option(None, "--responses", help="Comma-separated "
+                                            "responses (default: ct, forces and moments, sinkage)."),
+    factors_opt: Optional[str] = typer.Option(None, "--factors", help="Comma-separated subset "
+                                              "of speed, heel, trim, leeway, displacement."),
+    folds: int = typer.Option(10, "--folds", help="Cross-validation folds (over configurations)."),
+    aliased: bool = typer.Option(False, "--aliased", help="Fit even with fewer runs than "
+                                 "parameters (the aliased contrasts are listed)."),
+    keep_flagged: bool = typer.Option(False, "--keep-flagged", help="Fit the flagged runs too."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the cross-validation folds."),
+    force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Fit each response as mean + main effects + order-2 (+ order-3) interactions, each a
+    table over the factor levels, and print the reference paper's error table by order, in
+    sample and cross-validated."""
+    import hashlib
+    from itertools import combinations
+
+    import numpy as np
+
+    import carene
+    from carene.doe.campaign import read_campaign
+    from carene.doe.factors import Factor
+    from carene.doe.properties import is_uniform, n_parameters
+    from carene.fits.effects import fit_effects, symmetry_of
+    from carene.fits.hull import FittedHull, error_table
+    from carene.fits.water import density
+
+    c = read_campaign(campaign)
+    if order not in (1, 2, 3):
+        fail(f"--order must be 1, 2 or 3, got {order}")
+    if scale_ not in ("ship", "model"):
+        fail(f"--scale must be ship or model, got {scale_!r}")
+    if folds < 2:
+        fail(f"--folds must be at least 2, got {folds}")
+    frame = read_csv(fullscale_csv)
+    names = [f.name for f in c.factors]
+    chosen = names if factors_opt is None else [s.strip() for s in factors_opt.split(",")]
+    for nm in chosen:
+        if nm not in names:
+            fail(f"--factors: unknown factor {nm!r}; expected {', '.join(names)}")
+    factors = [c.factor(nm) for nm in chosen]
+    missing = [f.column for f in factors if f.column not in frame.columns]
+    if missing:
+        fail(f"missing columns {', '.join(missing)}", str(fullscale_csv))
+    wanted = DEFAULT_RESPONSES if responses is None else [r.strip() for r in responses.split(",")]
+    cols = []
+    for r in wanted:
+        if scale_ == "ship":
+            col = r if r.endswith("_ship") else r + "_ship"
+        else:
+            col = r + "_model" if r + "_model" in frame.columns else r
+        if col not in frame.columns:
+            fail(f"missing response column {col!r}", str(fullscale_csv))
+        cols.append(col)
+    use = np.ones(len(frame), dtype=bool)
+    if "change" in frame.columns:
+        use &= ~frame["change"].astype(str).str.startswith("prohaska").to_numpy()
+    as_run = frame[use]
+    if "flag" in frame.columns and not keep_flagged:
+        use &= (frame["flag"].fillna("").astype(str) == "").to_numpy()
+    data = frame[use].reset_index(drop=True)
+    lines = np.flatnonzero(use) + 2
+    for f in factors:
+        if f.n_levels < 2:
+            fail(f"factor {f.name} has one level: it cannot have an effect", str(campaign))
+        v = pd_numeric(data[f.column])
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            fail(f"{f.column} is missing or not a number", str(fullscale_csv), int(lines[bad[0]]))
+        try:
+            f.codes(v)
+        except ValueError as e:
+            row = int(np.flatnonzero(~np.isclose(v[:, None], np.asarray(f.levels)[None, :]).any(axis=1))[0])
+            fail(str(e), str(fullscale_csv), int(lines[row]))
+    for col in cols:
+        v = pd_numeric(data[col])
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            fail(f"{col} is missing or not a number", str(fullscale_csv), int(lines[bad[0]]))
+        if np.ptp(v) == 0:
+            fail(f"{col} is constant: nothing to fit", str(fullscale_csv))
+    codes = np.stack([f.codes(pd_numeric(data[f.column])) for f in factors], axis=1)
+    for i, f in enumerate(factors):
+        if len(np.unique(codes[:, i])) < 2:
+            fail(f"factor {f.name} takes one level in the data ({f.levels[codes[0, i]]:g}): it "
+                 "cannot have an effect; leave it out with --factors", str(fullscale_csv))
+    n_conf = len({tuple(r) for r in codes})
+    p = n_parameters([f.n_levels for f in factors], order)
+    # Whether the runs as made form an orthogonal plan of the order's strength (flagged runs
+    # set aside afterwards do not change what was planned).
+    try:
+        run_codes = np.unique(np.stack([f.codes(pd_numeric(as_run[f.column])) for f in factors],
+                                       axis=1), axis=0)   # configurations, not repeats
+        planned = all(is_uniform(run_codes, [f.n_levels for f in factors], cmb)
+                      for cmb in combinations(range(len(factors)), min(order, len(factors))))
+    except ValueError:
+        planned = False
+    if n_conf < p and not (aliased or planned):
+        fail(f"{n_conf} configurations are fewer than the {p} parameters of the order-{order} "
+             "model and do not form an orthogonal plan of that strength; lower --order or pass "
+             "--aliased to fit the estimable combinations", str(fullscale_csv))
+    # Factor levels at the fitting scale: speed by sqrt(lambda), displacement by
+    # lambda^3 rho_s / rho_m at the ITTC standard temperatures (15 °C).
+    lam = c.model.scale
+    if scale_ == "ship":
+        ratio = float(density(15.0, "sea") / density(15.0, c.tank.water if c.tank else "fresh"))
+        conv = {"speed": np.sqrt(lam), "displacement": lam**3 * ratio}
+        factors = [Factor(f.name, tuple(v * conv.get(f.name, 1.0) for v in f.levels), f.unit, f.column)
+                   for f in factors]
+    x = np.column_stack([np.asarray(f.levels)[codes[:, i]] for i, f in enumerate(factors)])
+    groups = data["config"].to_numpy() if "config" in data.columns else None
+    noise = c.virtual_tank.get("noise", {})
+    models, tables, summary = {}, {}, {"responses": {}}
+    for col in cols:
+        base = col.replace("_ship", "").replace("_model", "")
+        y = pd_numeric(data[col])
+        sym = symmetry_of(col)
+        prec = noise.get(base)
+        if prec is not None and scale_ == "ship":
+            prec *= lam ** (4 if base.endswith("Nm") else (1 if base == "sinkage_mm" else 3))
+        m = fit_effects(factors, x, y, order, sym, "auto", col)
+        et = error_table(factors, x, y, order, sym, groups, folds, seed, prec, col)
+        models[col], tables[col] = m, et
+        summary["responses"][col] = {"symmetry": m.symmetry, "method": m.method, "rank": m.rank,
+                                     "parameters": m.n_parameters, "aliased": m.aliased,
+                                     "error_table": et.to_dict(),
+                                     "variance_shares": m.variance_shares()}
+    hull = FittedHull(models, scale_, lam, {c_: _UNITS.get(c_.replace("_ship", "").replace("_model", ""), "")
+                                            for c_ in cols},
+                      {"file": fullscale_csv.name,
+                       "sha256": hashlib.sha256(fullscale_csv.read_bytes()).hexdigest()},
+                      tables, carene.__version__)
+    write_atomic(out, hull.dumps(), force)
+    summary.update({"out": str(out), "runs": int(len(data)), "configurations": n_conf,
+                    "order": order, "scale": scale_})
+    if as_json:
+        emit_json(summary)
+        return
+    console.print(f"fitted {len(cols)} responses on {len(data)} runs ({n_conf} configurations), "
+                  f"order {order}, {scale_} scale")
+    for col in cols:
+        m = models[col]
+        _print_error_table(tables[col], hull.units.get(col, ""))
+        shares = sorted(m.variance_shares().items(), key=lambda kv: -kv[1])[:5]
+        console.print("  largest effects: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in shares))
+        if m.aliased:
+            console.print(f"  [yellow]aliased[/yellow] ({len(m.aliased)} terms, minimum-norm "
+                          f"split): {', '.join(m.aliased[:8])}{' …' if len(m.aliased) > 8 else ''}")
+    console.print(f"wrote [bold]{out}[/bold]")
+
+
+def pd_numeric(series):
+    import pandas as pd
+
+    return pd.to_numeric(series, errors="coerce").to_numpy(float)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning bad input into one line and exit status 2."""
     try:

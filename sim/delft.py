@@ -17,7 +17,8 @@ Components and their sources (coefficient tables in ``carene/data``, see ``SOURC
   this hull exactly (its form factor by Prohaska, its ship-scale drag by extrapolation).
 - **Upright residuary resistance** of the canoe body: Keuning & Katgert (2008), Fn 0.15–0.75,
   with ``a0`` outside the bracket (checked against Sysser 1 in the shared data notes, sec. 9);
-  KS 1998 (Fn 0.10–0.60, nine coefficients) is the alternative (``upright="ks1998"``).
+  KS 1998 (Fn 0.10–0.60, nine coefficients) is the alternative (``upright="ks1998"``); its
+  ``a7(Fn 0.35) = 0.0223`` as three sources give (one copy's 0.0233 is a typo).
 - **Change with heel**: KS 1998, ``dRrh(phi) = dRrh(20 deg) 6 phi^1.7``. Its ``LCB`` is taken
   as the DSYHS's own convention, % of LWL from midship, negative aft — the convention of the
   DSYHS data themselves (UCI set: -5 ... 0) and of the ydeos implementation; the Trimarchi and

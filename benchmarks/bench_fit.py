@@ -1,0 +1,104 @@
+"""The effects fit against statsmodels OLS, and the UCI DSYHS set fitted by least squares.
+
+1. The default campaign (model-scale drag, order 2) and a 100 000-run synthetic campaign on
+   the same five factors (order 3): carene's fit and statsmodels' OLS with the formula
+   ``y ~ (C(speed, Sum) + ... )**order`` give the same fitted values; the time of each (median
+   of repeats) and their ratio are printed.
+2. The 308 UCI runs (22 DSYHS hulls x 14 Fn; six factors, unbalanced): the error table by
+   order, in sample and 10-fold cross-validated, by least squares.
+
+Run: python benchmarks/bench_fit.py
+"""
+
+from __future__ import annotations
+
+import io
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from carene.data import read_text
+from carene.doe.campaign import read_campaign
+from carene.doe.factors import Factor
+from carene.fits.effects import fit_effects
+from carene.fits.hull import error_table
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def timed(fn, repeats):
+    out, times = None, []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return out, statistics.median(times)
+
+
+def statsmodels_fit(frame: pd.DataFrame, names, order: int):
+    import warnings
+
+    import statsmodels.formula.api as smf
+
+    warnings.filterwarnings("ignore", message="The design matrix is rank-deficient")
+    rhs = " + ".join(f"C({n}, Sum)" for n in names)
+    formula = f"y ~ ({rhs})**{order}" if order > 1 else f"y ~ {rhs}"
+    return smf.ols(formula, data=frame).fit()
+
+
+def compare(label, factors, x, y, order, repeats):
+    names = [f.name for f in factors]
+    frame = pd.DataFrame(x, columns=names)
+    frame["y"] = y
+    ours, t_ours = timed(lambda: fit_effects(factors, x, y, order), repeats)
+    theirs, t_sm = timed(lambda: statsmodels_fit(frame, names, order), max(1, repeats // 3))
+    diff = float(np.max(np.abs(ours.fitted - theirs.fittedvalues.to_numpy())))
+    print(f"{label}: {len(y)} runs, order {order}, {ours.method}")
+    print(f"  carene      {t_ours * 1e3:10.2f} ms")
+    print(f"  statsmodels {t_sm * 1e3:10.2f} ms   ratio {t_sm / t_ours:7.1f}x")
+    print(f"  largest difference of fitted values {diff:.2e} (response scale {np.ptp(y):.3g})")
+
+
+def uci_table():
+    d = pd.read_csv(io.StringIO(read_text("dsyhs_uci_yacht_hydrodynamics.csv")))
+    cols = ["lcb", "cp", "lwl_over_disp13", "bwl_over_tc", "lwl_over_bwl", "froude"]
+    factors = [Factor(c, tuple(sorted(d[c].unique()))) for c in cols]
+    x = d[cols].to_numpy(float)
+    y = d["rr_per_weight_x1000"].to_numpy(float)
+    et = error_table(factors, x, y, 3, "none", folds=10, seed=0)
+    return et
+
+
+def main() -> None:
+    c = read_campaign(ROOT / "data" / "campaign.toml")
+    m = pd.read_csv(ROOT / "data" / "measured.csv")
+    m = m[~m["change"].str.startswith("prohaska")]
+    x = m[[f.column for f in c.factors]].to_numpy(float)
+    names = [f.name for f in c.factors]
+    compare("default campaign (model-scale drag)", c.factors, x, m["drag_N"].to_numpy(), 2, 15)
+
+    rng = np.random.default_rng(0)
+    n = 100_000
+    xs = np.column_stack([rng.choice(f.levels, n) for f in c.factors])
+    codes = np.stack([f.codes(xs[:, i]) for i, f in enumerate(c.factors)], 1)
+    tab = rng.normal(size=(4, 4, 4))
+    ys = 5 + xs[:, 0] ** 2 + 0.01 * xs[:, 1] * xs[:, 3] + tab[codes[:, 0], codes[:, 1], codes[:, 2]] \
+        + rng.normal(0, 0.05, n)
+    compare("synthetic campaign", c.factors, xs, ys, 3, 3)
+    del names
+
+    print()
+    et = uci_table()
+    pd.set_option("display.width", 160)
+    print("UCI DSYHS (308 runs, 6 factors), Rr/(rho g Vc) x 1000, least squares: in sample")
+    print(et.in_sample.round(3).to_string())
+    print(f"{et.folds}-fold cross-validated")
+    print(et.cross_validated.round(3).to_string())
+    print("saturated (as many parameters as runs):", et.saturated)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,410 @@
+"""The effects model: a response as mean + main effects + order-2 + order-3 interactions.
+
+Roncin (sec. 4.6.1) writes each force on the hull as a sum of functions of one, two and three
+of the factors (speed, heel, trim, leeway, displacement), each a table over the factor levels,
+linearly interpolated between them. Here:
+
+- **Fit.** Each table is parametrised by orthonormal sum-to-zero contrasts (every table sums
+  to zero over each of its indices) and the coefficients come from least squares; where the
+  plan leaves contrasts aliased, the minimum-norm solution is taken, the fitted values at the
+  runs are still unique, and the aliased terms are reported (``EffectsFit.aliased``). On a
+  balanced design (an orthogonal array of strength at least twice the order, replicated
+  evenly) the tables are differences of averages, computed by inclusion–exclusion over cell
+  means with ``numpy.bincount`` — the paper's way — and equal the least-squares tables.
+- **Symmetry.** Drag, pitch moment and sinkage are even, side force, heel and yaw moments odd,
+  in (heel, leeway) jointly. Tanks test the quarter heel >= 0, leeway >= 0; the fit mirrors
+  every run to (-heel, -leeway) with the response kept (even) or negated (odd), so the tables
+  live on symmetric level sets, are projected onto the symmetric subspace, and the model is
+  exactly odd or even and continuous through zero heel and leeway.
+- **Prediction.** A sum of tables, each multilinear between its levels, is multilinear on the
+  full grid of levels; the model is evaluated once on that grid and interpolated there
+  (the same grid the CasADi export uses). Outside the tested box the inputs are clamped to it
+  and flagged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import combinations
+from math import prod
+
+import numpy as np
+
+from carene.doe.factors import Factor
+from carene.doe.properties import contrasts, is_uniform, n_parameters
+
+__all__ = ["EffectsFit", "fit_effects", "symmetry_of", "ODD_RESPONSES", "EVEN_RESPONSES",
+           "HEEL", "LEEWAY"]
+
+HEEL, LEEWAY = "heel", "leeway"
+ODD_RESPONSES = ("side_force_N", "heel_moment_Nm", "yaw_moment_Nm", "cy", "ck", "cn")
+EVEN_RESPONSES = ("drag_N", "pitch_moment_Nm", "sinkage_mm", "ct", "cr", "cf", "cm")
+
+
+def symmetry_of(response: str) -> str:
+    """``"odd"``, ``"even"`` or ``"none"`` from a response column's name."""
+    base = response.replace("_ship", "").replace("_model", "")
+    if base in ODD_RESPONSES:
+        return "odd"
+    if base in EVEN_RESPONSES:
+        return "even"
+    return "none"
+
+
+def _terms(n: int, order: int):
+    return [t for o in range(1, order + 1) for t in combinations(range(n), o)]
+
+
+def _codes(factors, x: np.ndarray) -> np.ndarray:
+    return np.stack([f.codes(x[:, i]) for i, f in enumerate(factors)], axis=1)
+
+
+@dataclass
+class EffectsFit:
+    """A fitted effects model of one response (statsmodels-style results object).
+
+    Attributes
+    ----------
+    factors : tuple of Factor
+        Factors with the levels the tables live on (mirrored where symmetry applies).
+    response : str
+    order : int
+    symmetry : {"odd", "even", "none"}
+    mean : float
+    tables : dict
+        Term (tuple of factor indices) -> table (array over the term's levels).
+    method : {"averages", "least squares"}
+    aliased : list of str
+        Terms whose contrasts the data cannot separate from others (fitted by minimum norm).
+    n_runs, n_parameters, rank : int
+    fitted, residuals, observed : numpy.ndarray
+        At the runs the model was fitted on (original quarter, not the mirror).
+    """
+
+    factors: tuple
+    response: str
+    order: int
+    symmetry: str
+    mean: float
+    tables: dict
+    method: str
+    aliased: list
+    n_runs: int
+    n_parameters: int
+    rank: int
+    observed: np.ndarray = field(repr=False)
+    fitted: np.ndarray = field(repr=False)
+    _grid: np.ndarray | None = field(default=None, repr=False)
+    _fit_codes: np.ndarray | None = field(default=None, repr=False)
+    tested_rank: int = 0
+    tested_configurations: int = 0
+
+    @property
+    def saturated(self) -> bool:
+        """As many independent parameters as tested configurations: the fit interpolates
+        them and its in-sample error says nothing (cross-validate)."""
+        return self.tested_configurations > 0 and self.tested_rank >= self.tested_configurations
+
+    # ------------------------------------------------------------------ evaluation
+    @property
+    def residuals(self) -> np.ndarray:
+        return self.observed - self.fitted
+
+    @property
+    def names(self) -> list[str]:
+        return [f.name for f in self.factors]
+
+    def term_name(self, term) -> str:
+        return "×".join(self.factors[i].name for i in term) if term else "mean"
+
+    def grid(self) -> np.ndarray:
+        """The model on the full grid of levels (mean plus every table, broadcast)."""
+        if self._grid is None:
+            shape = tuple(f.n_levels for f in self.factors)
+            g = np.full(shape, self.mean)
+            for term, table in self.tables.items():
+                idx = [slice(None) if i in term else None for i in range(len(shape))]
+                g = g + table[tuple(idx)]
+            self._grid = g
+        return self._grid
+
+    def _locate(self, x: np.ndarray):
+        """Per factor: lower cell index, weight, and whether the point was clamped."""
+        lo, w = [], []
+        outside = np.zeros(x.shape[0], dtype=bool)
+        for i, f in enumerate(self.factors):
+            lv = np.asarray(f.levels)
+            xi = np.ascontiguousarray(x[:, i])
+            xc = np.clip(xi, lv[0], lv[-1])
+            outside |= xc != xi
+            j = np.searchsorted(lv, xc, side="right") - 1
+            np.clip(j, 0, len(lv) - 2, out=j)
+            lo.append(j.astype(np.int32))
+            step = np.diff(lv)
+            w.append((xc - lv[j]) / step[j])
+        return lo, w, outside
+
+    def predict(self, x, return_outside: bool = False):
+        """Interpolated prediction at points ``x`` (rows; columns in the order of ``factors``,
+        or a mapping / DataFrame keyed by factor column or name).
+
+        Points outside the tested box are clamped to it; ``return_outside=True`` also returns
+        the boolean mask of those points.
+        """
+        x = self._matrix(x)
+        grid = self.grid()
+        flat = grid.ravel()
+        n = len(self.factors)
+        strides = [int(np.prod(grid.shape[i + 1:])) for i in range(n)]
+        lo, w, outside = self._locate(x)
+        out = np.empty(x.shape[0])
+        chunk = 1 << 15
+        corners = 1 << n
+        idx = np.empty((corners, chunk), dtype=np.int32)
+        wt = np.empty((corners, chunk))
+        for s0 in range(0, x.shape[0], chunk):
+            m = min(chunk, x.shape[0] - s0)
+            sl = slice(s0, s0 + m)
+            # Corners of the cell, built one axis at a time (2^n rows of index and weight).
+            idx[0, :m] = 0
+            for i in range(n):
+                idx[0, :m] += lo[i][sl] * strides[i]
+            wt[0, :m] = 1.0
+            filled = 1
+            for i in range(n):
+                wi = w[i][sl]
+                idx[filled:2 * filled, :m] = idx[:filled, :m] + strides[i]
+                wt[filled:2 * filled, :m] = wt[:filled, :m] * wi
+                wt[:filled, :m] *= 1.0 - wi
+                filled *= 2
+            out[sl] = np.einsum("ij,ij->j", wt[:, :m], flat[idx[:, :m]])
+        return (out, outside) if return_outside else out
+
+    def _matrix(self, x) -> np.ndarray:
+        if hasattr(x, "keys"):
+            cols = []
+            for f in self.factors:
+                key = f.column if f.column in x else f.name
+                cols.append(np.asarray(x[key], dtype=float))
+            return np.column_stack(np.broadcast_arrays(*cols))
+        x = np.asarray(x, dtype=float)
+        return x.reshape(-1, len(self.factors)) if x.ndim == 1 else x
+
+    def truncation(self, terms, include_mean: bool = True):
+        """The sum of chosen terms (names such as ``"heel"``, ``("heel", "trim")``) as a
+        function of the factors it involves: returns ``(factor indices, function)``.
+
+        Roncin's ``S = mean + E2 + E3 + E23`` is ``truncation(["heel", "trim", ("heel",
+        "trim")])``: drag against heel and trim.
+        """
+        chosen = []
+        for t in terms:
+            names = (t,) if isinstance(t, str) else tuple(t)
+            idx = tuple(sorted(self.names.index(nm) for nm in names))
+            if idx not in self.tables:
+                raise KeyError(f"no term {'×'.join(names)} in this model (order {self.order})")
+            chosen.append(idx)
+        involved = tuple(sorted({i for t in chosen for i in t}))
+        sub_factors = [self.factors[i] for i in involved]
+        sub_tables = {tuple(involved.index(i) for i in t): self.tables[t] for t in chosen}
+        part = EffectsFit(tuple(sub_factors), self.response, self.order, "none",
+                          self.mean if include_mean else 0.0, sub_tables, self.method, [],
+                          0, 0, 0, np.zeros(0), np.zeros(0))
+        return involved, part
+
+    def truncation_table(self, terms, include_mean: bool = True):
+        """The truncation on the grid of its factors' levels, as a labelled DataFrame."""
+        import pandas as pd
+
+        involved, part = self.truncation(terms, include_mean)
+        grids = np.meshgrid(*[np.asarray(f.levels) for f in part.factors], indexing="ij")
+        frame = pd.DataFrame({f.column: g.ravel() for f, g in zip(part.factors, grids)})
+        frame[self.response] = part.grid().ravel()
+        return frame
+
+    # ------------------------------------------------------------------ diagnostics
+    def variance_shares(self) -> dict:
+        """Share of the fitted variance carried by each term (its table at the runs)."""
+        if not self.tables:
+            return {}
+        contrib = {}
+        for term, table in self.tables.items():
+            contrib[term] = float(np.var(table[tuple(self._fit_codes[:, list(term)].T)]))
+        total = sum(contrib.values()) or 1.0
+        return {self.term_name(t): v / total for t, v in contrib.items()}
+
+    def summary(self) -> str:
+        lines = [f"effects model of {self.response}: order {self.order}, {self.method}, "
+                 f"symmetry {self.symmetry}",
+                 f"runs {self.n_runs}, parameters {self.n_parameters}, rank {self.rank}"]
+        if self.aliased:
+            lines.append(f"aliased (minimum-norm split): {', '.join(self.aliased)}")
+        r = self.residuals
+        lines.append(f"residual rms {np.sqrt(np.mean(r**2)):.4g}")
+        return "\n".join(lines)
+
+
+def _mirror(factors, x, y, symmetry):
+    names = [f.name for f in factors]
+    if symmetry == "none" or HEEL not in names or LEEWAY not in names:
+        return factors, x, y, False
+    ih, il = names.index(HEEL), names.index(LEEWAY)
+    new = list(factors)
+    for i in (ih, il):
+        f = factors[i]
+        lv = sorted(set(f.levels) | {-v for v in f.levels})
+        new[i] = Factor(f.name, tuple(lv), f.unit, f.column)
+    xm = x.copy()
+    xm[:, [ih, il]] *= -1
+    ym = -y if symmetry == "odd" else y
+    return tuple(new), np.vstack([x, xm]), np.concatenate([y, ym]), (ih, il)
+
+
+def _symmetrise(tables: dict, mean: float, factors, pair, symmetry):
+    """Project tables onto the odd or even subspace of the joint (heel, leeway) flip."""
+    ih, il = pair
+    sign = -1.0 if symmetry == "odd" else 1.0
+    out = {}
+    for term, table in tables.items():
+        axes = [k for k, i in enumerate(term) if i in (ih, il)]
+        flipped = np.flip(table, axis=axes) if axes else table
+        out[term] = 0.5 * (table + sign * flipped)
+    return out, (0.0 if symmetry == "odd" else mean)
+
+
+def _design(codes, levels, order):
+    """Model matrix on orthonormal contrasts and the column blocks of each term."""
+    n_runs = codes.shape[0]
+    blocks = [np.ones((n_runs, 1))]
+    spans = {}
+    start = 1
+    for t in _terms(len(levels), order):
+        x = np.ones((n_runs, 1))
+        for i in t:
+            ci = contrasts(levels[i])[codes[:, i]]
+            x = (x[:, :, None] * ci[:, None, :]).reshape(n_runs, -1)
+        blocks.append(x)
+        spans[t] = (start, start + x.shape[1])
+        start += x.shape[1]
+    return np.hstack(blocks), spans
+
+
+def _tables_from_coef(coef, spans, levels):
+    tables = {}
+    for t, (a, b) in spans.items():
+        beta = coef[a:b].reshape([levels[i] - 1 for i in t])
+        table = beta
+        for k, i in enumerate(t):
+            table = np.tensordot(contrasts(levels[i]), table, axes=([1], [k]))
+            table = np.moveaxis(table, 0, k)
+        tables[t] = table
+    return tables
+
+
+def _averages(codes, levels, y, order):
+    """Effects as differences of averages (inclusion–exclusion over cell means)."""
+    mean = float(y.mean())
+    tables = {}
+    for t in _terms(len(levels), order):
+        shape = [levels[i] for i in t]
+        idx = np.ravel_multi_index(tuple(codes[:, i] for i in t), shape)
+        sums = np.bincount(idx, weights=y, minlength=prod(shape))
+        counts = np.bincount(idx, minlength=prod(shape))
+        table = (sums / counts).reshape(shape) - mean
+        for o in range(1, len(t)):
+            for sub in combinations(range(len(t)), o):
+                sub_term = tuple(t[k] for k in sub)
+                bshape = [shape[k] if k in sub else 1 for k in range(len(t))]
+                table = table - tables[sub_term].reshape(bshape)
+        tables[t] = table
+    return mean, tables
+
+
+def _balanced(codes, levels, order) -> bool:
+    n = len(levels)
+    t = min(2 * order, n)
+    return all(is_uniform(codes, levels, c) for c in combinations(range(n), t))
+
+
+def fit_effects(factors, x, y, order: int, symmetry: str = "none", method: str = "auto",
+                response: str = "response") -> EffectsFit:
+    """Fit the effects model of ``order`` to runs ``x`` (factor values, rows) and ``y``.
+
+    Parameters
+    ----------
+    factors : sequence of Factor
+        The factors the response depends on (a subset of the campaign's, any order).
+    x : array_like, shape (n_runs, n_factors)
+        Factor values in the factors' units; every value must be one of the levels.
+    y : array_like, shape (n_runs,)
+    order : {1, 2, 3}
+    symmetry : {"none", "even", "odd"}
+        Joint (heel, leeway) symmetry; needs both factors among ``factors``.
+    method : {"auto", "averages", "least squares"}
+        ``auto`` takes averages on balanced data, least squares otherwise. ``averages`` on
+        unbalanced data is refused (it would not be what it says).
+    """
+    factors = tuple(factors)
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if order not in (1, 2, 3):
+        raise ValueError(f"order must be 1, 2 or 3, got {order}")
+    order = min(order, len(factors))
+    fac, xa, ya, pair = _mirror(factors, x, y, symmetry)
+    levels = [f.n_levels for f in fac]
+    codes = _codes(fac, xa)
+    balanced = _balanced(codes, levels, order)
+    if method == "auto":
+        method = "averages" if balanced else "least squares"
+    if method == "averages" and not balanced:
+        raise ValueError("the data are not balanced for averages at this order; "
+                         "use least squares")
+    if method == "averages":
+        xm, spans = _design(codes[:1], levels, order)
+        mean, tables = _averages(codes, levels, ya, order)
+        rank = xm.shape[1]
+        aliased = []
+    else:
+        # Least squares over distinct configurations weighted by their counts: the same
+        # solution as over every run (repeated rows), at the cost of one pass over the data.
+        uniq, inv, counts = np.unique(codes, axis=0, return_inverse=True, return_counts=True)
+        inv = inv.ravel()
+        ybar = np.bincount(inv, weights=ya) / counts
+        xu, spans = _design(uniq, levels, order)
+        sw = np.sqrt(counts)
+        coef, _, rank, _ = np.linalg.lstsq(xu * sw[:, None], ybar * sw, rcond=None)
+        mean = float(coef[0])
+        tables = _tables_from_coef(coef, spans, levels)
+        aliased = []
+    # What the plan cannot estimate is judged on the runs as tested (the quarter), whatever
+    # the mirror adds: in the untested quadrants (heel and leeway of opposite signs) the
+    # symmetric extension is the minimum-norm one.
+    q_levels = [f.n_levels for f in factors]
+    q_codes = _codes(factors, x)
+    q_x, q_spans = _design(np.unique(q_codes, axis=0), q_levels, order)
+    q_rank = int(np.linalg.matrix_rank(q_x))
+    if method != "averages" and q_rank < q_x.shape[1]:
+        aliased = _aliased_terms(q_x, q_spans, factors)
+    if pair:
+        tables, mean = _symmetrise(tables, mean, fac, pair, symmetry)
+    model = EffectsFit(fac, response, order, symmetry if pair else "none", mean, tables,
+                       method, aliased, int(len(y)), n_parameters([f.n_levels for f in factors], order),
+                       int(rank), y, np.zeros_like(y))
+    model.tested_rank = q_rank
+    model.tested_configurations = len(np.unique(q_codes, axis=0))
+    model._fit_codes = _codes(fac, x)
+    model.fitted = model.grid()[tuple(model._fit_codes.T)]
+    return model
+
+
+def _aliased_terms(xm, spans, factors) -> list[str]:
+    """Terms with a coefficient block the data cannot pin down (row-space test)."""
+    _, sv, vt = np.linalg.svd(xm, full_matrices=False)
+    keep = sv > max(xm.shape) * sv[0] * 1e-10
+    v = vt[keep].T
+    out = []
+    for t, (a, b) in spans.items():
+        block = v[a:b] @ v[a:b].T
+        if np.max(np.abs(block - np.eye(b - a))) > 1e-8:
+            out.append("×".join(factors[i].name for i in t))
+    return out

@@ -1,0 +1,90 @@
+"""`carene fit`: the error table by order, the hull file, and one-line errors."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from carene.fits.hull import FittedHull
+
+ROOT = Path(__file__).resolve().parent.parent
+CAMPAIGN = ROOT / "data" / "campaign.toml"
+
+
+@pytest.fixture(scope="module")
+def fullscale(tmp_path_factory):
+    from carene.reports.cli import main
+
+    out = tmp_path_factory.mktemp("fit") / "full.csv"
+    assert main(["scale", str(CAMPAIGN), str(ROOT / "data" / "measured.csv"), "--out", str(out)]) == 0
+    return out
+
+
+def test_fit_writes_hull_and_error_tables(tmp_path, cli, fullscale):
+    out = tmp_path / "hull.json"
+    code, stdout, err = cli("fit", CAMPAIGN, fullscale, "--order", "3", "--out", out, "--json",
+                            "--responses", "ct,side_force_N", "--folds", "5")
+    assert code == 0, err
+    summary = json.loads(stdout)
+    et = summary["responses"]["ct_ship"]["error_table"]
+    assert list(et["in_sample"]) == ["main effects", "+ order 2", "+ order 3"]
+    ins = [et["in_sample"][k]["mean |rel. error| %"] for k in et["in_sample"]]
+    assert ins[0] >= ins[1] >= ins[2]
+    assert et["saturated"] == [False, False, True]      # order 3 on 128 runs interpolates
+    hull = FittedHull.loads(out.read_text())
+    assert hull.scale == "ship" and set(hull.models) == {"ct_ship", "side_force_N_ship"}
+    assert len(hull.source["sha256"]) == 64
+    assert hull.models["side_force_N_ship"].symmetry == "odd"
+    # Ship-scale levels: model speeds times sqrt(lambda).
+    speed = hull.models["ct_ship"].factors[0]
+    np.testing.assert_allclose(speed.levels, np.array([1.0, 1.5, 2.0, 2.5]) * np.sqrt(2.5))
+
+
+def test_fit_human_output(tmp_path, cli, fullscale):
+    code, stdout, _ = cli("fit", CAMPAIGN, fullscale, "--order", "2", "--out", tmp_path / "h.json",
+                          "--responses", "drag_N", "--folds", "4")
+    assert code == 0 and "10-fold" not in stdout and "4-fold CV" in stdout
+    assert "main effects" in stdout and "+ order 2" in stdout and "largest effects" in stdout
+
+
+def edit_csv(path, tmp_path, change):
+    frame = pd.read_csv(path, keep_default_na=False)
+    frame = change(frame)
+    out = tmp_path / "bad.csv"
+    frame.to_csv(out, index=False)
+    return out
+
+
+BAD = [
+    ("missing response", lambda f: f.drop(columns=["drag_N_ship"]), ["--responses", "drag_N"],
+     "missing response column 'drag_N_ship'", False),
+    ("constant response", lambda f: f.assign(drag_N_ship=1.0), ["--responses", "drag_N"],
+     "is constant", False),
+    ("NaN", lambda f: f.assign(drag_N_ship=f["drag_N_ship"].where(f.index != 30, np.nan)),
+     ["--responses", "drag_N"], "drag_N_ship is missing or not a number", True),
+    ("too few runs", lambda f: f.sample(60, random_state=1), ["--responses", "drag_N", "--order", "2"],
+     "fewer than the 80 parameters", False),
+    ("one level", lambda f: f[f["displacement_kg"] == 100.0], ["--responses", "drag_N", "--order", "1"],
+     "factor displacement takes one level", False),
+]
+
+
+@pytest.mark.parametrize("name,change,args,message,has_row", BAD, ids=[b[0] for b in BAD])
+def test_bad_fit_input(tmp_path, cli, fullscale, name, change, args, message, has_row):
+    path = edit_csv(fullscale, tmp_path, change)
+    code, _, err = cli("fit", CAMPAIGN, path, "--out", tmp_path / "h.json", *args)
+    assert code == 2 and err.count("\n") == 1, err
+    assert re.match(rf"error: {re.escape(str(path))}{':[0-9]+' if has_row else ''}: ", err), err
+    assert message in err
+    if has_row:
+        assert err.startswith(f"error: {path}:32:")        # data row 30 is line 32
+
+
+def test_too_few_runs_can_be_forced(tmp_path, cli, fullscale):
+    path = edit_csv(fullscale, tmp_path, lambda f: f.sample(60, random_state=1))
+    code, _, err = cli("fit", CAMPAIGN, path, "--out", tmp_path / "h.json", "--responses", "drag_N",
+                       "--order", "2", "--aliased", "--folds", "3")
+    assert code == 0, err
