@@ -3,8 +3,8 @@
 The error table is the reference paper's (Roncin, sec. 4.6.3): for each order of the model,
 the mean absolute relative error and the standard deviation of the relative error over the
 runs, here with the absolute error beside the dynamometer's stated precision, a normalisation
-by the response's range for odd responses (which pass through zero, where a relative error
-means nothing), and the same figures cross-validated by k-fold over configurations (repeats
+by the response's range for responses that pass through zero (odd ones, and any that change
+sign, where a relative error means nothing), and the same figures cross-validated by k-fold over configurations (repeats
 of a configuration stay in one fold), since an order-3 model on 128 runs can flatter itself.
 
 The hull file is JSON (schema ``carene.fitted_hull``, version 1): factors and their levels,
@@ -77,7 +77,9 @@ def error_table(factors, x, y, order: int, symmetry: str, groups=None, folds: in
     """The paper's error table for orders 1..``order``, in sample and cross-validated."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     groups = np.arange(len(y)) if groups is None else np.asarray(groups)
-    norm = "range" if symmetry == "odd" else "relative"
+    # Relative to the response where it keeps one sign; relative to its range where it passes
+    # through zero (odd responses, and even ones such as a pitch moment that change sign).
+    norm = "range" if symmetry == "odd" or (y.min() < 0 < y.max()) else "relative"
     rng = float(np.ptp(y)) or 1.0
     fold = _folds(groups, min(folds, len(np.unique(groups))), seed)
     ins, cvs, sat = {}, {}, []

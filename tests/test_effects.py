@@ -177,3 +177,12 @@ def test_error_table_columns_and_cross_validation():
     assert et.in_sample.loc["mean |rel. error| %"].is_monotonic_decreasing
     # Held-out error is never better than the in-sample error of the same model.
     assert (et.cross_validated.loc["mean |error|"] >= et.in_sample.loc["mean |error|"] - 1e-12).all()
+
+
+def test_responses_through_zero_are_normalised_by_range():
+    x = full_grid(FACTORS)
+    y = x[:, 2] - 0.5 + 0.1 * x[:, 0]          # changes sign: an even response like pitch
+    et = error_table(FACTORS, x, y, 1, "even", folds=3)
+    assert et.normalisation == "range" and et.range_ == pytest.approx(np.ptp(y))
+    et2 = error_table(FACTORS, x, 2 + x[:, 0] ** 2, 1, "even", folds=3)
+    assert et2.normalisation == "relative"
