@@ -44,8 +44,14 @@ class ErrorTable:
     folds: int
     saturated: tuple[bool, ...]
 
+    @property
+    def best_order(self) -> int:
+        """The order whose cross-validated mean error is smallest: the one to trust."""
+        row = self.cross_validated.iloc[0].to_numpy()
+        return int(np.argmin(row)) + 1
+
     def to_dict(self) -> dict:
-        return {"response": self.response, "normalisation": self.normalisation,
+        return {"response": self.response, "best_order": self.best_order, "normalisation": self.normalisation,
                 "range": self.range_, "precision": self.precision, "folds": self.folds,
                 "saturated": list(self.saturated),
                 "in_sample": self.in_sample.to_dict(), "cross_validated": self.cross_validated.to_dict()}

@@ -488,6 +488,11 @@ def _print_error_table(et, unit: str) -> None:
     console.print(table)
     if et.precision is not None:
         console.print(f"  dynamometer's stated precision: {et.precision:.3g} {unit}")
+    top = len(et.in_sample.columns)
+    if et.best_order < top:
+        console.print(f"  [yellow]order {top} does not generalise here[/yellow]: its held-out error "
+                      f"is larger than order {et.best_order}'s; trust order {et.best_order}"
+                      + (" (the order-3 model interpolates the plan's configurations)" if et.saturated[-1] else ""))
 
 
 @app.command()
