@@ -240,10 +240,6 @@ class Plan:
         return {f.column: f.values(self.codes[:, i]) for i, f in enumerate(self.factors)}
 
 
-def _names(factors) -> list[str]:
-    return [f.name for f in factors]
-
-
 def _balance_facts(factors, budget: int) -> list[str]:
     facts = []
     bad = [f for f in factors if budget % f.n_levels]
@@ -299,7 +295,6 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
     """
     factors = tuple(factors)
     levels = tuple(f.n_levels for f in factors)
-    names = _names(factors)
     if order < 1 or order > 3:
         raise ValueError(f"order must be 1, 2 or 3, got {order}")
     order = min(order, len(factors))

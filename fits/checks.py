@@ -104,7 +104,7 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
 
     # Reference (repeated) configurations against their own median.
     drift_rows = []
-    for cfg, grp in frame[is_ref].groupby("config"):
+    for _, grp in frame[is_ref].groupby("config"):
         idx = grp.index.to_numpy()
         pos = np.flatnonzero(frame.index.isin(idx))
         if len(pos) < 3:

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from carene.doe.factors import CAMPAIGN_FACTORS, Factor
-from .effects import EffectsFit, fit_effects, symmetry_of
+from .effects import EffectsFit, fit_effects
 
 __all__ = ["ErrorTable", "error_table", "FittedHull", "SCHEMA", "SCHEMA_VERSION"]
 

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from carene.fits.friction import ittc1957
-from carene.fits.water import GRAVITY, water
+from carene.fits.water import water
 from carene.sim.delft import DelftHull, upright_residuary
 
 # Sysser 1 particulars (shared data notes, sec. 8).

@@ -30,9 +30,9 @@ def test_ballast_changes_fewest(sheet, default_campaign):
 def test_reference_runs_share_config_and_open_and_close_days(sheet):
     t = sheet.table
     ref = t[t["change"].str.startswith("reference")]
-    for disp, group in ref.groupby("displacement_kg"):
+    for _, group in ref.groupby("displacement_kg"):
         assert group["config"].nunique() == 1
-    for day, group in t.groupby("day"):
+    for _, group in t.groupby("day"):
         assert group.iloc[0]["change"].startswith("reference")
         assert group.iloc[-1]["change"].startswith("reference")
 

@@ -91,7 +91,7 @@ def test_bad_runs_and_drift(hull, sheet):
     f2 = TankFaults(seed=2, bad_run_probability=0.0, noise_abs={c: 0.05 for c in FORCE_COLUMNS},
                     noise_rel=0.0, drift_per_h=1.0)
     _, t2 = run_tank(sheet, hull, f2)
-    for day, g in t2.groupby("day"):
+    for _, g in t2.groupby("day"):
         d = g["drift_drag_N"].to_numpy()
         assert d[0] == 0.0
         h = g["start_h"].to_numpy() - g["start_h"].iloc[0]
