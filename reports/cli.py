@@ -526,6 +526,7 @@ def fit(
     from carene.doe.campaign import read_campaign
     from carene.doe.factors import Factor
     from carene.doe.properties import is_uniform, n_parameters
+    from carene.doe.schedule import validate_run_sheet
     from carene.fits.effects import fit_effects, symmetry_of
     from carene.fits.hull import FittedHull, error_table
     from carene.fits.water import density
@@ -544,19 +545,16 @@ def fit(
         if nm not in names:
             fail(f"--factors: unknown factor {nm!r}; expected {', '.join(names)}")
     factors = [c.factor(nm) for nm in chosen]
-    missing = [f.column for f in factors if f.column not in frame.columns]
-    if missing:
-        fail(f"missing columns {', '.join(missing)}", str(fullscale_csv))
     wanted = DEFAULT_RESPONSES if responses is None else [r.strip() for r in responses.split(",")]
-    cols = []
-    for r in wanted:
-        if scale_ == "ship":
-            col = r if r.endswith("_ship") else r + "_ship"
-        else:
-            col = r + "_model" if r + "_model" in frame.columns else r
+    if scale_ == "ship":
+        cols = [r if r.endswith("_ship") else r + "_ship" for r in wanted]
+    else:
+        cols = [r + "_model" if r + "_model" in frame.columns else r for r in wanted]
+    for col in cols:
         if col not in frame.columns:
             fail(f"missing response column {col!r}", str(fullscale_csv))
-        cols.append(col)
+    # Columns, numbers and levels checked row by row as for any run sheet.
+    frame = validate_run_sheet(frame, c.factors, str(fullscale_csv), extra_columns=cols)
     use = np.ones(len(frame), dtype=bool)
     if "change" in frame.columns:
         use &= ~frame["change"].astype(str).str.startswith("prohaska").to_numpy()
@@ -564,25 +562,8 @@ def fit(
     if "flag" in frame.columns and not keep_flagged:
         use &= (frame["flag"].fillna("").astype(str) == "").to_numpy()
     data = frame[use].reset_index(drop=True)
-    lines = np.flatnonzero(use) + 2
-    for f in factors:
-        if f.n_levels < 2:
-            fail(f"factor {f.name} has one level: it cannot have an effect", str(campaign))
-        v = pd_numeric(data[f.column])
-        bad = np.flatnonzero(~np.isfinite(v))
-        if bad.size:
-            fail(f"{f.column} is missing or not a number", str(fullscale_csv), int(lines[bad[0]]))
-        try:
-            f.codes(v)
-        except ValueError as e:
-            row = int(np.flatnonzero(~np.isclose(v[:, None], np.asarray(f.levels)[None, :]).any(axis=1))[0])
-            fail(str(e), str(fullscale_csv), int(lines[row]))
     for col in cols:
-        v = pd_numeric(data[col])
-        bad = np.flatnonzero(~np.isfinite(v))
-        if bad.size:
-            fail(f"{col} is missing or not a number", str(fullscale_csv), int(lines[bad[0]]))
-        if np.ptp(v) == 0:
+        if np.ptp(pd_numeric(data[col])) == 0:
             fail(f"{col} is constant: nothing to fit", str(fullscale_csv))
     codes = np.stack([f.codes(pd_numeric(data[f.column])) for f in factors], axis=1)
     for i, f in enumerate(factors):
