@@ -65,6 +65,15 @@ def write_atomic(path: Path, text: str, force: bool) -> None:
         raise
 
 
+def progress(as_json: bool):
+    """A rich progress bar on a terminal; silent with --json or when output is not a terminal."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                    console=console, transient=True,
+                    disable=as_json or not console.is_terminal)
+
+
 def emit_json(obj) -> None:
     typer.echo(json.dumps(obj, indent=2, default=_json_default))
 
@@ -491,7 +500,8 @@ def _print_error_table(et, unit: str) -> None:
     top = len(et.in_sample.columns)
     if et.best_order < top:
         console.print(f"  [yellow]order {top} does not generalise here[/yellow]: its held-out error "
-                      f"is larger than order {et.best_order}'s; trust order {et.best_order}"
+                      f"is larger than order {et.best_order}'s; the file keeps order "
+                      f"{et.best_order} unless --store asked"
                       + (" (the order-3 model interpolates the plan's configurations)" if et.saturated[-1] else ""))
 
 
@@ -510,6 +520,8 @@ def fit(
     aliased: bool = typer.Option(False, "--aliased", help="Fit even with fewer runs than "
                                  "parameters (the aliased contrasts are listed)."),
     keep_flagged: bool = typer.Option(False, "--keep-flagged", help="Fit the flagged runs too."),
+    store: str = typer.Option("best", "--store", help="Which model each response keeps in the "
+                              "file: 'best' (the order that cross-validates best) or 'asked'."),
     seed: int = typer.Option(0, "--seed", help="Seed of the cross-validation folds."),
     force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
@@ -538,6 +550,8 @@ def fit(
         fail(f"--scale must be ship or model, got {scale_!r}")
     if folds < 2:
         fail(f"--folds must be at least 2, got {folds}")
+    if store not in ("best", "asked"):
+        fail(f"--store must be best or asked, got {store!r}")
     frame = read_csv(fullscale_csv)
     names = [f.name for f in c.factors]
     chosen = names if factors_opt is None else [s.strip() for s in factors_opt.split(",")]
@@ -597,6 +611,9 @@ def fit(
     groups = data["config"].to_numpy() if "config" in data.columns else None
     noise = c.virtual_tank.get("noise", {})
     models, tables, summary = {}, {}, {"responses": {}}
+    bar = progress(as_json)
+    bar.start()
+    task = bar.add_task("fitting and cross-validating", total=len(cols))
     for col in cols:
         base = col.replace("_ship", "").replace("_model", "")
         y = pd_numeric(data[col])
@@ -604,13 +621,17 @@ def fit(
         prec = noise.get(base)
         if prec is not None and scale_ == "ship":
             prec *= lam ** (4 if base.endswith("Nm") else (1 if base == "sinkage_mm" else 3))
-        m = fit_effects(factors, x, y, order, sym, "auto", col)
         et = error_table(factors, x, y, order, sym, groups, folds, seed, prec, col)
+        kept = et.best_order if store == "best" else order
+        m = fit_effects(factors, x, y, kept, sym, "auto", col)
         models[col], tables[col] = m, et
-        summary["responses"][col] = {"symmetry": m.symmetry, "method": m.method, "rank": m.rank,
+        bar.advance(task)
+        summary["responses"][col] = {"stored_order": kept, "symmetry": m.symmetry,
+                                     "method": m.method, "rank": m.rank,
                                      "parameters": m.n_parameters, "aliased": m.aliased,
                                      "error_table": et.to_dict(),
                                      "variance_shares": m.variance_shares()}
+    bar.stop()
     hull = FittedHull(models, scale_, lam, {c_: _UNITS.get(c_.replace("_ship", "").replace("_model", ""), "")
                                             for c_ in cols},
                       {"file": fullscale_csv.name,
@@ -633,6 +654,37 @@ def fit(
             console.print(f"  [yellow]aliased[/yellow] ({len(m.aliased)} terms, minimum-norm "
                           f"split): {', '.join(m.aliased[:8])}{' …' if len(m.aliased) > 8 else ''}")
     console.print(f"wrote [bold]{out}[/bold]")
+
+
+# ---------------------------------------------------------------------------------------- report
+
+@app.command()
+def report(
+    folder: Path = typer.Argument(..., help="Campaign folder (campaign.toml, plan.csv, "
+                                  "measured.csv, fullscale.csv, hull.json)."),
+    out: Path = typer.Option(..., "--out", help="Write the HTML report here."),
+    force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Write one self-contained HTML report of a campaign: the plan and its diagnostics, the
+    run sheet, the form factor and the reduction, the effects model and its error tables,
+    every figure inline, and the inputs with their hashes."""
+    from carene.reports.html import build_report
+
+    if not (folder / "campaign.toml").exists():
+        fail("no campaign.toml in this folder", str(folder))
+    with progress(as_json) as bar:
+        bar.add_task("building the report", total=None)
+        try:
+            doc, summary = build_report(folder)
+        except (FileNotFoundError, ValueError) as e:
+            fail(str(e), str(folder))
+    write_atomic(out, doc, force)
+    summary["out"] = str(out)
+    if as_json:
+        emit_json(summary)
+    else:
+        console.print(f"report with {summary['figures']} figures: [bold]{out.resolve()}[/bold]")
 
 
 def pd_numeric(series):

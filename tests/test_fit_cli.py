@@ -36,6 +36,9 @@ def test_fit_writes_hull_and_error_tables(tmp_path, cli, fullscale):
     assert et["saturated"] == [False, False, True]      # order 3 on 128 runs interpolates
     hull = FittedHull.loads(out.read_text())
     assert hull.scale == "ship" and set(hull.models) == {"ct_ship", "side_force_N_ship"}
+    # The file keeps the order that cross-validates best (order 3 interpolates this plan).
+    best = summary["responses"]["ct_ship"]["error_table"]["best_order"]
+    assert hull.models["ct_ship"].order == best == summary["responses"]["ct_ship"]["stored_order"] < 3
     assert len(hull.source["sha256"]) == 64
     assert hull.models["side_force_N_ship"].symmetry == "odd"
     # Ship-scale levels: model speeds times sqrt(lambda).

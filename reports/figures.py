@@ -1,0 +1,233 @@
+"""The figures a tank engineer wants to see, each a function returning a matplotlib Figure.
+
+No file is written here: the caller saves (PNG for the report). Figures follow the reference
+paper where it has one (Roncin, fig. 2: drag against heel and trim from the truncated model
+S = mean + E2 + E3 + E23, at four speeds; fig. 7: the speed–trim interaction; fig. 8: the
+residuals by order with their Gaussian).
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+
+__all__ = ["plan_projections", "run_sheet_timeline", "prohaska_plot", "main_effects",
+           "interaction_surface", "heel_trim_at_speeds", "speed_trim_interaction",
+           "residual_histograms", "predicted_vs_measured"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _label(f) -> str:
+    return f"{f.name} ({f.unit})" if f.unit else f.name
+
+
+def plan_projections(plan):
+    """Every two-factor projection of the plan: runs per level combination."""
+    plt = _plt()
+    fs = plan.factors
+    pairs = list(combinations(range(len(fs)), 2))
+    cols = 5 if len(pairs) > 6 else 3
+    rows = int(np.ceil(len(pairs) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.8 * rows), squeeze=False)
+    for ax, (i, j) in zip(axes.ravel(), pairs):
+        xi, xj = fs[i].values(plan.codes[:, i]), fs[j].values(plan.codes[:, j])
+        pts, counts = np.unique(np.column_stack([xi, xj]), axis=0, return_counts=True)
+        ax.scatter(pts[:, 0], pts[:, 1], s=20 + 12 * counts, c=counts, cmap="viridis")
+        ax.set_xlabel(_label(fs[i]), fontsize=8)
+        ax.set_ylabel(_label(fs[j]), fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(pairs):]:
+        ax.axis("off")
+    fig.suptitle(f"{plan.kind}, {plan.runs} configurations: runs per level pair "
+                 f"(strength {plan.diagnostics.strength})")
+    fig.tight_layout()
+    return fig
+
+
+def run_sheet_timeline(table):
+    """The run sheet against time, by day: speed of each run, set-up changes and references."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    change = table["change"].astype(str)
+    kinds = {"reference": change.str.startswith("reference"),
+             "prohaska": change.str.startswith("prohaska")}
+    test = ~(kinds["reference"] | kinds["prohaska"])
+    ax.scatter(table["start_h"][test], table["speed_mps"][test], s=12, c=table["day"][test],
+               cmap="tab10", label="test runs")
+    ax.scatter(table["start_h"][kinds["reference"]], table["speed_mps"][kinds["reference"]],
+               marker="*", s=80, c="k", label="reference runs")
+    ax.scatter(table["start_h"][kinds["prohaska"]], table["speed_mps"][kinds["prohaska"]],
+               marker="^", s=25, c="tab:red", label="Prohaska runs")
+    ballast = change.str.contains("ballast")
+    for t in table["start_h"][ballast]:
+        ax.axvline(t, color="tab:brown", lw=1, ls="--")
+    for day, grp in table.groupby("day"):
+        ax.axvspan(grp["start_h"].min(), grp["start_h"].max(), alpha=0.06 * (day % 2 + 1), color="grey")
+    ax.set_xlabel("tank time (h)")
+    ax.set_ylabel("model speed (m/s)")
+    ax.set_title(f"run sheet: {len(table)} runs over {table['day'].max()} days "
+                 "(dashed: ballast changes)")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def prohaska_plot(reduction):
+    """CT/CF against Fn^4/CF with the Prohaska line and its intercept 1 + k."""
+    plt = _plt()
+    pr = reduction.prohaska
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(pr.fn4_over_cf, pr.ct_over_cf, "o", label="low-speed upright runs")
+    xs = np.linspace(0, pr.fn4_over_cf.max() * 1.05, 50)
+    ax.plot(xs, pr.form_factor + pr.slope * xs, "-",
+            label=f"1 + k = {pr.form_factor:.4f} ± {pr.form_factor_se:.4f}")
+    ax.axhline(pr.form_factor, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel(r"$Fn^4 / C_F$")
+    ax.set_ylabel(r"$C_T / C_F$")
+    ax.set_title("Prohaska (ITTC 7.5-02-02-01)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def main_effects(model, title: str | None = None):
+    """mean + E_i over the levels of each factor (the other factors at the mean point)."""
+    plt = _plt()
+    n = len(model.factors)
+    fig, axes = plt.subplots(1, n, figsize=(2.8 * n, 2.8), sharey=True, squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        f = model.factors[i]
+        table = model.tables.get((i,), np.zeros(f.n_levels))
+        ax.plot(f.levels, model.mean + table, "o-")
+        ax.set_xlabel(_label(f), fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0][0].set_ylabel(model.response, fontsize=8)
+    fig.suptitle(title or f"{model.response}: main effects")
+    fig.tight_layout()
+    return fig
+
+
+def interaction_surface(model, pair=("heel", "trim")):
+    """mean + E_i + E_j + E_ij over two factors (a truncation of the model)."""
+    plt = _plt()
+    i, j = (model.names.index(p) for p in pair)
+    terms = [pair[0], pair[1]] + ([tuple(pair)] if tuple(sorted((i, j))) in model.tables else [])
+    involved, part = model.truncation(terms)
+    fa, fb = part.factors
+    z = part.grid()
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    cs = ax.contourf(fa.levels, fb.levels, z.T, levels=15, cmap="viridis")
+    fig.colorbar(cs, ax=ax, label=model.response)
+    ax.set_xlabel(_label(fa))
+    ax.set_ylabel(_label(fb))
+    ax.set_title(f"{model.response}: mean + E({fa.name}) + E({fb.name}) + E({fa.name}×{fb.name})")
+    fig.tight_layout()
+    return fig
+
+
+def _slice_at(model, fixed: dict, free=("heel", "trim")):
+    """The model on the grid of the free factors with the fixed factors at given values and
+    every other factor at the mean point (its terms left out): Roncin's cut of the model."""
+    keep = set(free) | set(fixed)
+    terms = [tuple(model.factors[k].name for k in t) for t in model.tables
+             if {model.factors[k].name for k in t} <= keep]
+    involved, part = model.truncation(terms)
+    names = [f.name for f in part.factors]
+    def axis(n):
+        lv = np.asarray(model.factors[model.names.index(n)].levels)
+        # A mirrored (symmetric) factor is shown on the quarter that was tested.
+        return lv[lv >= 0] if n in ("heel", "leeway") and model.symmetry != "none" else lv
+
+    grids = np.meshgrid(*[axis(n) for n in free], indexing="ij")
+    cols = {n: (grids[free.index(n)] if n in free else np.full(grids[0].shape, fixed[n]))
+            for n in names}
+    values = part.predict(np.column_stack([cols[n].ravel() for n in names]))
+    return grids, values.reshape(grids[0].shape)
+
+
+def heel_trim_at_speeds(model, speeds=None):
+    """Drag against heel and trim at four speeds, the other factors at the mean point
+    (Roncin, fig. 2: minimum drag at some heel and a little bow down)."""
+    plt = _plt()
+    f_speed = model.factors[model.names.index("speed")]
+    speeds = speeds if speeds is not None else np.linspace(f_speed.levels[0], f_speed.levels[-1], 4)
+    fig, axes = plt.subplots(1, len(speeds), figsize=(4 * len(speeds), 3.6), squeeze=False)
+    for ax, v in zip(axes[0], speeds):
+        (gh, gt), z = _slice_at(model, {"speed": v})
+        cs = ax.contourf(gh, gt, z, levels=15, cmap="viridis")
+        k = np.unravel_index(np.argmin(z), z.shape)
+        ax.plot(gh[k], gt[k], "w*", ms=12)
+        fig.colorbar(cs, ax=ax)
+        ax.set_title(f"speed {v:.3g} {f_speed.unit}", fontsize=9)
+        ax.set_xlabel("heel (deg)")
+        ax.set_ylabel("trim (deg, + bow down)")
+    fig.suptitle(f"{model.response} against heel and trim (star: minimum)")
+    fig.tight_layout()
+    return fig
+
+
+def speed_trim_interaction(model):
+    """E(speed×trim): one line per trim level over speed (Roncin, fig. 7)."""
+    plt = _plt()
+    i, j = model.names.index("speed"), model.names.index("trim")
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    table = model.tables.get((min(i, j), max(i, j)))
+    fs, ft = model.factors[i], model.factors[j]
+    if table is None:
+        ax.text(0.5, 0.5, "no speed×trim term in this model", ha="center", transform=ax.transAxes)
+    else:
+        t = table if i < j else table.T
+        for k, lv in enumerate(ft.levels):
+            ax.plot(fs.levels, t[:, k], "o-", label=f"trim {lv:g}°")
+        ax.legend(fontsize=8)
+    ax.axhline(0, color="grey", lw=0.8)
+    ax.set_xlabel(_label(fs))
+    ax.set_ylabel(f"E(speed×trim) of {model.response}")
+    ax.set_title("speed–trim interaction")
+    fig.tight_layout()
+    return fig
+
+
+def residual_histograms(residuals_by_order: dict, response: str):
+    """Relative residuals of each order with their Gaussian (Roncin, fig. 8)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for order, r in residuals_by_order.items():
+        r = 100 * np.asarray(r)
+        n, bins, _ = ax.hist(r, bins=30, alpha=0.35, density=True, label=f"order {order}")
+        mu, sd = r.mean(), r.std()
+        xs = np.linspace(bins[0], bins[-1], 200)
+        if sd > 0:
+            ax.plot(xs, np.exp(-0.5 * ((xs - mu) / sd) ** 2) / (sd * np.sqrt(2 * np.pi)))
+    ax.set_xlabel(f"residual of {response} (%)")
+    ax.set_ylabel("density")
+    ax.set_title("residuals by order, with their Gaussian")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def predicted_vs_measured(model):
+    """Fitted against measured at the runs (a model fitted in this session, not one loaded
+    from a hull file, which keeps no runs)."""
+    if len(model.observed) == 0:
+        raise ValueError("this model carries no runs (loaded from a file?): refit it to plot")
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.plot(model.observed, model.fitted, ".", ms=4)
+    lo, hi = np.min(model.observed), np.max(model.observed)
+    ax.plot([lo, hi], [lo, hi], "k-", lw=0.8)
+    ax.set_xlabel(f"measured {model.response}")
+    ax.set_ylabel(f"fitted {model.response}")
+    ax.set_title(f"order {model.order}, {model.method}")
+    fig.tight_layout()
+    return fig
