@@ -574,7 +574,8 @@ def fit(
         use &= ~frame["change"].astype(str).str.startswith("prohaska").to_numpy()
     as_run = frame[use]
     if "flag" in frame.columns and not keep_flagged:
-        use &= (frame["flag"].fillna("").astype(str) == "").to_numpy()
+        flag = frame["flag"]
+        use &= (flag.isna() | (flag.astype(str) == "")).to_numpy()   # empty cells read as NaN
     data = frame[use].reset_index(drop=True)
     for col in cols:
         if np.ptp(pd_numeric(data[col])) == 0:
