@@ -11,7 +11,7 @@ from importlib import resources
 __all__ = ["path", "read_text", "DEFAULT_FILES"]
 
 #: Files ``carene init`` writes for a user to start from: resource name -> file name.
-DEFAULT_FILES = {"campaign.toml": "campaign.toml"}
+DEFAULT_FILES = {"campaign.toml": "campaign.toml", "boat.toml": "boat.toml"}
 
 
 def read_text(name: str) -> str:

@@ -657,6 +657,83 @@ def fit(
     console.print(f"wrote [bold]{out}[/bold]")
 
 
+# ---------------------------------------------------------------------------------------- vpp
+
+def _grid(text: str, what: str, lo: float, hi: float) -> list[float]:
+    """``a:b:step`` or ``a,b,c`` into a list of values within [lo, hi]."""
+    import numpy as np
+
+    try:
+        if ":" in text:
+            a, b, step = (float(v) for v in text.split(":"))
+            if step <= 0:
+                raise ValueError
+            values = list(np.arange(a, b + step / 2, step))
+        else:
+            values = [float(v) for v in text.split(",")]
+    except ValueError:
+        fail(f"{what} must be start:stop:step or a comma-separated list, got {text!r}")
+    if not values or min(values) < lo or max(values) > hi:
+        fail(f"{what} {text!r} must lie within {lo:g} to {hi:g}")
+    return values
+
+
+@app.command()
+def vpp(
+    boat_toml: Path = typer.Argument(..., help="Boat file (TOML, full scale)."),
+    tws: str = typer.Option("4:20:2", "--tws", help="True wind speeds, knots (a:b:step or a,b)."),
+    twa: str = typer.Option("30:180:5", "--twa", help="True wind angles, degrees, 0 to 180."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Write the polar table (CSV) here."),
+    polar_file: Optional[Path] = typer.Option(None, "--polar-file", help="Also write the "
+                                              "TWA x TWS table routing tools read."),
+    force: bool = typer.Option(False, "--force", help="Overwrite outputs that exist."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+):
+    """Predict how the boat sails: for each true wind speed and angle, the steady state where
+    the sails balance the Delft hull (speed, heel, leeway, rudder, reef, flat, crew), with each
+    point's convergence status; the best upwind and downwind VMG per wind speed."""
+    from carene.sim.boat import delft_hull, read_boat
+    from carene.sim.vpp import VPP, best_vmg, polar_table, tabulate_delft
+
+    boat = read_boat(boat_toml)
+    tws_kn = _grid(tws, "--tws", 0.5, 60.0)
+    twa_deg = _grid(twa, "--twa", 0.0, 180.0)
+    with progress(as_json) as bar:
+        task = bar.add_task("tabulating the hull and building the VPP", total=None)
+        solver = VPP(boat, tabulate_delft(delft_hull(boat), boat.mass.displacement_kg))
+        bar.update(task, description=f"solving {len(tws_kn) * len(twa_deg)} points")
+        polar = solver.polar(tws_kn, twa_deg)
+    best = best_vmg(polar)
+    if out is not None:
+        write_atomic(out, to_csv(polar), force)
+    if polar_file is not None:
+        write_atomic(polar_file, polar_table(polar), force)
+    failed = polar[~polar["converged"]]
+    summary = {"points": int(len(polar)), "converged": int(polar["converged"].sum()),
+               "not_converged": failed[["tws_kn", "twa_deg", "status"]].to_dict(orient="records"),
+               "best_vmg": best.to_dict(orient="records"),
+               "max_balance_residual": float(polar.loc[polar["converged"], "balance_residual"].max())
+               if polar["converged"].any() else None}
+    if as_json:
+        emit_json(summary)
+        return
+    console.print(f"{boat.name}: {summary['converged']} of {summary['points']} points converged"
+                  f" (balances to {summary['max_balance_residual']:.1e} of the force scale)")
+    for r in failed.itertuples():
+        console.print(f"  [yellow]not converged[/yellow]: TWS {r.tws_kn:g} kn, TWA {r.twa_deg:g}°: {r.status}")
+    table = Table(title="best VMG")
+    for col in ("TWS kn", "upwind TWA", "VMG kn", "speed kn", "downwind TWA", "VMG kn ", "speed kn "):
+        table.add_column(col, justify="right")
+    for r in best.itertuples():
+        table.add_row(f"{r.tws_kn:g}", f"{r.upwind_twa_deg:g}°", f"{r.upwind_vmg_kn:.2f}",
+                      f"{r.upwind_speed_kn:.2f}", f"{r.downwind_twa_deg:g}°",
+                      f"{r.downwind_vmg_kn:.2f}", f"{r.downwind_speed_kn:.2f}")
+    console.print(table)
+    for path in (out, polar_file):
+        if path is not None:
+            console.print(f"wrote [bold]{path}[/bold]")
+
+
 # ---------------------------------------------------------------------------------------- report
 
 @app.command()

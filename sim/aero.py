@@ -1,0 +1,109 @@
+"""Apparent wind and sail forces (the VPP's aerodynamics).
+
+- **Apparent wind** in the course frame (x along the boat's velocity, y to port): the true
+  wind blows from ``TWA`` off the course at ``TWS`` (at 10 m; an optional power-law gradient
+  ``(z/10)^(1/7)`` carries it to the centre of effort), the apparent wind is the true wind
+  less the boat's velocity. Heel turns the sail plane: the sails see the component of the
+  apparent wind normal to the mast, at ``tan(AWA_e) = tan(AWA) cos(heel)`` and
+  ``AWS_e^2 = AWS^2 (cos^2 AWA + sin^2 AWA cos^2 heel)`` (Jackson; as in the ORC VPP).
+- **Sail coefficients**: the ORC VPP tables of lift and parasitic drag against AWA for the
+  mainsail and the jib ("high" set; ``carene/data``, see ``SOURCES.md``), combined by area.
+  Depowering as the ORC VPP does it: ``flat`` scales the lift coefficient, ``reef`` scales the
+  sails' linear dimensions (area by reef^2, centre-of-effort height above the boom by reef).
+  Induced drag ``CL^2 A / (pi h_eff^2)`` with the effective height ``h_eff = kheff(AWA) (mast
+  height above the waterline) reef``. Windage ``0.5 rho_a AWS^2 CdA`` along the apparent wind.
+- **Forces**: lift normal to the effective apparent wind, drag along it, resolved into drive
+  (+x), side force (to leeward) and the heeling moment about the waterline; the drive force
+  acting at the heeled centre of effort, offset to leeward by ``z_ce sin(heel)``, gives the
+  yaw moment that makes a heeled boat gripe to windward.
+
+Written with ``casadi`` operations so that the same code serves numbers and the VPP's exact
+derivatives; the coefficient tables become CasADi interpolants (cubic B-splines in AWA).
+"""
+
+from __future__ import annotations
+
+import io
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["RHO_AIR", "apparent_wind", "sail_tables", "sail_forces"]
+
+RHO_AIR = 1.225     # kg/m3, ISA sea level
+
+
+def apparent_wind(tws, twa_rad, speed, heel_rad, ca=np):
+    """``(AWS, AWA, AWS_e, AWA_e)``: apparent wind, and as seen in the heeled sail plane."""
+    ax = tws * ca.cos(twa_rad) + speed
+    ay = tws * ca.sin(twa_rad)
+    aws = ca.sqrt(ax**2 + ay**2)
+    awa = ca.arctan2(ay, ax)
+    awa_e = ca.arctan2(ay * ca.cos(heel_rad), ax)
+    aws_e = ca.sqrt(ax**2 + (ay * ca.cos(heel_rad)) ** 2)
+    return aws, awa, aws_e, awa_e
+
+
+@lru_cache(maxsize=None)
+def _read(name):
+    import pandas as pd
+
+    from carene.data import read_text
+
+    return pd.read_csv(io.StringIO(read_text(name)))
+
+
+@lru_cache(maxsize=None)
+def sail_tables(table: str = "high"):
+    """CasADi interpolants (AWA in degrees) of CL and CD for "main" and "jib", and kheff."""
+    import casadi as cs
+
+    t = _read("orc_sail_coefficients_from_python_vpp.csv")
+    out = {}
+    for sail in ("main", "jib"):
+        s = t[(t["sail"] == sail) & (t["table"] == table)].sort_values("awa_deg")
+        awa = s["awa_deg"].to_numpy(float).tolist()
+        out[f"{sail}_cl"] = cs.interpolant(f"{sail}_cl", "bspline", [awa], s["cl"].tolist())
+        out[f"{sail}_cd"] = cs.interpolant(f"{sail}_cd", "bspline", [awa], s["cd"].tolist())
+        out[f"{sail}_kp"] = float(s["kp"].iloc[0])
+    k = _read("orc_effective_height_factor_from_python_vpp.csv")
+    out["kheff"] = cs.interpolant("kheff", "linear", [k["awa_deg"].tolist()], k["kheff"].tolist())
+    out["kheff_max_awa"] = float(k["awa_deg"].max())
+    return out
+
+
+def sail_forces(sails, tws, twa_rad, speed, heel_rad, reef, flat, ca):
+    """Drive, side force (to leeward, horizontal), heeling and yaw moments of the rig.
+
+    ``sails`` is a :class:`carene.sim.boat.Sails`; ``ca`` is ``casadi`` (or a module with
+    the same functions). Returns a dict of expressions.
+    """
+    tab = sail_tables()
+    z_ce0 = (sails.main_area_m2 * sails.main_ce_m + sails.jib_area_m2 * sails.jib_ce_m) / (
+        sails.main_area_m2 + sails.jib_area_m2)
+    z_ce = sails.boom_height_m + reef * (z_ce0 - sails.boom_height_m)
+    gradient = (z_ce / 10.0) ** (1.0 / 7.0) if sails.wind_gradient else 1.0
+    aws, awa, aws_e, awa_e = apparent_wind(tws * gradient, twa_rad, speed, heel_rad, ca)
+    awa_deg = awa_e * 180.0 / np.pi
+    a_main = sails.main_area_m2 * reef**2
+    a_jib = sails.jib_area_m2 * reef**2
+    area = a_main + a_jib
+    cl = (tab["main_cl"](awa_deg) * a_main + tab["jib_cl"](awa_deg) * a_jib) / area * flat
+    cd0 = (tab["main_cd"](awa_deg) * a_main + tab["jib_cd"](awa_deg) * a_jib) / area
+    awa_k = ca.fmin(awa_deg, tab["kheff_max_awa"])
+    h_eff = tab["kheff"](awa_k) * sails.mast_height_m * reef
+    cd = cd0 + cl**2 * area / (np.pi * h_eff**2)
+    q = 0.5 * RHO_AIR * aws_e**2
+    lift, drag = q * area * cl, q * area * cd
+    drive = lift * ca.sin(awa_e) - drag * ca.cos(awa_e)
+    side_sail_plane = lift * ca.cos(awa_e) + drag * ca.sin(awa_e)
+    windage = 0.5 * RHO_AIR * aws**2 * sails.windage_cda_m2
+    drive = drive - windage * ca.cos(awa)
+    side_h = side_sail_plane * ca.cos(heel_rad) + windage * ca.sin(awa)
+    heel_moment = side_sail_plane * z_ce
+    # Drive at the heeled centre of effort (to leeward by z_ce sin(heel)) turns the bow to
+    # windward; the side force at the centre of effort's lead ahead of the reference point
+    # turns it to leeward. Positive: bow to windward (to port on port tack).
+    yaw_moment = drive * z_ce * ca.sin(heel_rad) - side_h * sails.ce_lead_m
+    return {"drive_N": drive, "side_N": side_h, "heel_moment_Nm": heel_moment,
+            "yaw_moment_Nm": yaw_moment, "aws": aws, "awa": awa, "cl": cl, "cd": cd, "z_ce": z_ce}

@@ -1,0 +1,143 @@
+"""The boat file a designer writes (TOML, full scale), read into frozen specifications.
+
+Sections: ``[hull]`` (the force source: ``source = "delft"`` with the Delft particulars at
+full scale), ``[mass]`` (sailing displacement, linear GM, crew mass and righting arm) and
+``[sails]`` (main and jib areas and centre-of-effort heights, boom and mast heights, the
+centre of effort's lead, windage, the heel limit, the wind gradient switch). Faults are
+:class:`carene.doe.errors.InputError` with the file and line, as for the campaign.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from carene.doe.campaign import _Locator
+from carene.doe.errors import InputError
+
+__all__ = ["Sails", "Mass", "Boat", "read_boat", "parse_boat"]
+
+
+@dataclass(frozen=True)
+class Sails:
+    main_area_m2: float
+    jib_area_m2: float
+    main_ce_m: float          # centre of effort above the waterline
+    jib_ce_m: float
+    boom_height_m: float
+    mast_height_m: float      # above the waterline
+    ce_lead_m: float = 0.0    # centre of effort ahead of the hull's reference point
+    windage_cda_m2: float = 1.5
+    max_heel_deg: float = 30.0
+    wind_gradient: bool = False
+
+
+@dataclass(frozen=True)
+class Mass:
+    displacement_kg: float
+    gm_m: float
+    crew_mass_kg: float = 0.0
+    crew_arm_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class Boat:
+    name: str
+    hull: dict
+    mass: Mass
+    sails: Sails
+    source: str = "<boat>"
+
+
+_HULL = {"source": str, "lwl_m": float, "wetted_area_m2": float, "bwl_m": float, "tc_m": float,
+         "draft_m": float, "cp": float, "cm": float, "lcb_fraction": float,
+         "lcf_fraction": float, "waterplane_area_m2": float, "keel_span_m": float,
+         "keel_area_m2": float, "keel_tip_root_ratio": float, "keel_volume_m3": float,
+         "keel_cb_depth_m": float, "keel_sweep_deg": float, "rudder_span_m": float,
+         "rudder_area_m2": float, "keel_x_m": float, "rudder_x_m": float, "form_factor": float}
+_MASS = {"displacement_kg": float, "gm_m": float, "crew_mass_kg": float, "crew_arm_m": float}
+_SAILS = {"main_area_m2": float, "jib_area_m2": float, "main_ce_m": float, "jib_ce_m": float,
+          "boom_height_m": float, "mast_height_m": float, "ce_lead_m": float,
+          "windage_cda_m2": float, "max_heel_deg": float, "wind_gradient": bool}
+_NONNEG = {"crew_mass_kg", "crew_arm_m", "windage_cda_m2", "keel_x_m", "rudder_x_m"}
+
+
+def _section(doc, name, keys, loc, src, required):
+    table = doc.get(name)
+    if not isinstance(table, dict):
+        raise InputError(f"missing section [{name}]", src)
+    out = {}
+    for k, v in table.items():
+        line = loc.line(name, k)
+        if k not in keys:
+            raise InputError(f"unknown key {k!r} in [{name}]; expected one of "
+                             f"{', '.join(sorted(keys))}", src, line)
+        kind = keys[k]
+        if kind is float:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"{name}.{k} must be a number, got {v!r}", src, line)
+            v = float(v)
+            if k in _NONNEG:
+                if v < 0:
+                    raise InputError(f"{name}.{k} must not be negative, got {v:g}", src, line)
+            elif v <= 0 and k not in ("ce_lead_m",):
+                raise InputError(f"{name}.{k} must be positive, got {v:g}", src, line)
+        elif kind is bool and not isinstance(v, bool):
+            raise InputError(f"{name}.{k} must be true or false", src, line)
+        elif kind is str and not isinstance(v, str):
+            raise InputError(f"{name}.{k} must be text", src, line)
+        out[k] = v
+    for k in sorted(required - out.keys()):
+        raise InputError(f"[{name}] lacks {k!r}", src, loc.line(name))
+    return out
+
+
+def parse_boat(text: str, source: str = "<boat>") -> Boat:
+    loc = _Locator(text)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"not valid TOML: {e}", source) from None
+    for k in doc:
+        if k not in ("name", "hull", "mass", "sails"):
+            raise InputError(f"unknown section or key {k!r}; expected name, [hull], [mass], "
+                             "[sails]", source, loc.line(k) or loc.line(None, k))
+    if "sails" not in doc:
+        raise InputError("missing section [sails]: a VPP needs the sails", source)
+    hull = _section(doc, "hull", _HULL, loc, source, {"source"})
+    if hull["source"] != "delft":
+        raise InputError(f"hull.source {hull['source']!r} is not supported yet; expected "
+                         "'delft'", source, loc.line("hull", "source"))
+    missing = [k for k in _HULL if k not in hull and k not in
+               ("keel_x_m", "rudder_x_m", "form_factor")]
+    if missing:
+        raise InputError(f"[hull] lacks {', '.join(missing)} for the Delft hull", source,
+                         loc.line("hull"))
+    mass = Mass(**_section(doc, "mass", _MASS, loc, source, {"displacement_kg", "gm_m"}))
+    sails = Sails(**_section(doc, "sails", _SAILS, loc, source,
+                             {"main_area_m2", "jib_area_m2", "main_ce_m", "jib_ce_m",
+                              "boom_height_m", "mast_height_m"}))
+    if sails.boom_height_m >= min(sails.main_ce_m, sails.jib_ce_m):
+        raise InputError("sails.boom_height_m must be below the centres of effort", source,
+                         loc.line("sails", "boom_height_m"))
+    return Boat(str(doc.get("name", "boat")), hull, mass, sails, source)
+
+
+def read_boat(path) -> Boat:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such file", str(path)) from None
+    return parse_boat(text, str(path))
+
+
+def delft_hull(boat: Boat):
+    """The boat's Delft hull at full scale (the particulars of its [hull] section)."""
+    from .delft import DelftHull, HullGeometry
+
+    h = {k: v for k, v in boat.hull.items() if k != "source"}
+    return DelftHull(HullGeometry(displacement_kg=boat.mass.displacement_kg, water_density=1025.9,
+                                  **h))

@@ -1,0 +1,195 @@
+"""The velocity prediction program: the steady state where the sails balance the hull.
+
+Unknowns: boat speed V, heel, leeway and rudder angle; sail trim (reef and flat) and the
+crew's position. For each
+true wind speed and angle one nonlinear programme (CasADi, IPOPT with exact derivatives)
+maximises V subject to the four balances of the course frame:
+
+- surge: sail drive = hull drag;
+- sway: sail side force (horizontal) = hull side force;
+- roll: sail heeling moment + hull heeling moment = righting moment
+  ``Delta g GM sin(heel) + c crew g arm cos(heel)`` (linear GM; the crew's position c from
+  the centreline, 0, to the rail, 1, is chosen too);
+- yaw: sail yaw moment + hull yaw moment = 0 (the rudder balances it).
+
+Heel is bounded by the boat's limit: above it the optimum depowers (reef, flat). Points are
+solved along each true wind speed from a warm start at the previous angle, and again from a
+cold start; the faster converged solution is kept and every point carries IPOPT's status —
+a point that did not converge says so and is never replaced by a guess.
+
+The hull force source here is the Delft hull, made differentiable by tabulating it at full
+scale on a grid of speed, heel, leeway and rudder angle (trim level, the sailing
+displacement) into cubic B-splines (CasADi's "smooth_linear" fit: smooth, close to the
+table, not through it exactly).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from carene.fits.water import GRAVITY, water
+from .aero import sail_forces
+
+__all__ = ["HullTable", "tabulate_delft", "VPP", "KNOT", "best_vmg", "polar_table"]
+
+KNOT = 0.514444
+
+
+@dataclass(frozen=True)
+class HullTable:
+    """A CasADi function ``(V, heel_deg, leeway_deg, rudder_deg) -> (drag, side, heel moment,
+    yaw moment)`` and the box it was tabulated on."""
+
+    function: object
+    box: dict
+
+
+def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=None,
+                   leeways=None, rudders=None) -> HullTable:
+    """Tabulate a Delft hull (full scale) for the VPP."""
+    import casadi as ca
+
+    sea = sea or water(15.0, "sea")
+    speeds = np.linspace(0.2, 6.0, 24) if speeds is None else np.asarray(speeds, float)
+    heels = np.linspace(0.0, 35.0, 8) if heels is None else np.asarray(heels, float)
+    leeways = np.linspace(-6.0, 12.0, 13) if leeways is None else np.asarray(leeways, float)
+    rudders = np.linspace(-15.0, 15.0, 11) if rudders is None else np.asarray(rudders, float)
+    g = np.meshgrid(speeds, heels, leeways, rudders, indexing="ij")
+    f = hull.forces(g[0].ravel(), g[1].ravel(), 0.0, g[2].ravel(), displacement_kg, sea,
+                    g[3].ravel())
+    axes = [speeds.tolist(), heels.tolist(), leeways.tolist(), rudders.tolist()]
+    shape = g[0].shape
+    funcs = []
+    for col in ("drag_N", "side_force_N", "heel_moment_Nm", "yaw_moment_Nm"):
+        values = f[col].to_numpy().reshape(shape).ravel(order="F")
+        # "smooth_linear": a cubic B-spline fitted to the linear interpolant, in a second
+        # where the exact B-spline fit of a 4-D table takes minutes.
+        funcs.append(ca.interpolant(f"hull_{col}", "bspline", axes, values,
+                                    {"algorithm": "smooth_linear"}))
+    x = ca.MX.sym("x", 4)
+    out = ca.vertcat(*[fn(x) for fn in funcs])
+    box = {"speed_mps": (speeds[0], speeds[-1]), "heel_deg": (heels[0], heels[-1]),
+           "leeway_deg": (leeways[0], leeways[-1]), "rudder_deg": (rudders[0], rudders[-1])}
+    return HullTable(ca.Function("hull", [x], [out]), box)
+
+
+class VPP:
+    """Steady sailing equilibria of a boat (see the module notes).
+
+    Parameters
+    ----------
+    boat : carene.sim.boat.Boat
+    hull : HullTable
+    """
+
+    def __init__(self, boat, hull: HullTable):
+        import casadi as ca
+
+        self.boat, self.hull = boat, hull
+        s = boat.sails
+        x = ca.MX.sym("x", 7)       # V, heel, leeway, rudder (deg), reef, flat, crew (0..1)
+        p = ca.MX.sym("p", 2)       # TWS (m/s), TWA (rad)
+        v, heel, lee, rud, reef, flat, crew = (x[i] for i in range(7))
+        heel_rad = heel * np.pi / 180.0
+        hyd = hull.function(ca.vertcat(v, heel, lee, rud))
+        aero = sail_forces(s, p[0], p[1], v, heel_rad, reef, flat, ca)
+        m = boat.mass
+        rm = m.displacement_kg * GRAVITY * m.gm_m * ca.sin(heel_rad) \
+            + crew * m.crew_mass_kg * GRAVITY * m.crew_arm_m * ca.cos(heel_rad)
+        self.force_scale = m.displacement_kg * GRAVITY / 10.0
+        g = ca.vertcat(aero["drive_N"] - hyd[0],
+                       aero["side_N"] - hyd[1],
+                       aero["heel_moment_Nm"] + hyd[2] - rm,
+                       aero["yaw_moment_Nm"] + hyd[3]) / self.force_scale
+        self._balances = ca.Function("balances", [x, p], [g * self.force_scale])
+        self._aero = ca.Function("aero", [x, p], [aero["awa"], aero["aws"]])
+        nlp = {"x": x, "p": p, "f": -v, "g": g}
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 3000,
+                "ipopt.hessian_approximation": "limited-memory"}
+        self._solver = ca.nlpsol("vpp", "ipopt", nlp, opts)
+        b = hull.box
+        self.lbx = [b["speed_mps"][0], 0.0, b["leeway_deg"][0], b["rudder_deg"][0], 0.3, 0.3, 0.0]
+        self.ubx = [b["speed_mps"][1], min(s.max_heel_deg, b["heel_deg"][1]), b["leeway_deg"][1],
+                    b["rudder_deg"][1], 1.0, 1.0, 1.0]
+
+    def _solve(self, tws, twa_rad, x0):
+        sol = self._solver(x0=x0, p=[tws, twa_rad], lbx=self.lbx, ubx=self.ubx, lbg=0, ubg=0)
+        st = self._solver.stats()
+        return np.asarray(sol["x"]).ravel(), bool(st["success"]), st["return_status"]
+
+    def point(self, tws_mps: float, twa_deg: float, x0=None) -> dict:
+        """One equilibrium, from ``x0`` (warm) and from a cold start; the faster converged."""
+        twa = np.radians(twa_deg)
+        cold = [0.4 * tws_mps + 0.5, 8.0, 2.0, 0.0, 1.0, 1.0, 1.0]
+        tries = [self._solve(tws_mps, twa, cold)]
+        if x0 is not None:
+            tries.append(self._solve(tws_mps, twa, x0))
+        ok = [t for t in tries if t[1]]
+        x, success, status = max(ok, key=lambda t: t[0][0]) if ok else tries[-1]
+        g = np.asarray(self._balances(x, [tws_mps, twa])).ravel()
+        awa, aws = (float(a) for a in self._aero(x, [tws_mps, twa]))
+        return {"tws_kn": tws_mps / KNOT, "twa_deg": twa_deg, "speed_kn": x[0] / KNOT,
+                "heel_deg": x[1], "leeway_deg": x[2], "rudder_deg": x[3], "reef": x[4],
+                "flat": x[5], "crew": x[6], "awa_deg": np.degrees(awa), "aws_kn": aws / KNOT,
+                "vmg_kn": x[0] * np.cos(twa) / KNOT, "converged": success, "status": status,
+                "balance_residual": float(np.max(np.abs(g)) / self.force_scale), "_x": x}
+
+    def polar(self, tws_kn, twa_deg) -> pd.DataFrame:
+        """The polar table: every TWS and TWA, with status (rows are never dropped).
+
+        A point that failed from a cold start and from its neighbour along the TWA sweep is
+        tried again from every converged neighbour (along TWA and across TWS); if none
+        converges it keeps its failed status.
+        """
+        grid = {}
+        for tws in tws_kn:
+            x0 = None
+            for twa in twa_deg:
+                r = self.point(tws * KNOT, twa, x0)
+                if r["converged"]:
+                    x0 = r["_x"]
+                grid[tws, twa] = r
+        tws_l, twa_l = list(tws_kn), list(twa_deg)
+        for (tws, twa), r in list(grid.items()):
+            if r["converged"]:
+                continue
+            i, j = tws_l.index(tws), twa_l.index(twa)
+            for di, dj in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+                ni, nj = i + di, j + dj
+                if 0 <= ni < len(tws_l) and 0 <= nj < len(twa_l):
+                    n = grid[tws_l[ni], twa_l[nj]]
+                    if n["converged"]:
+                        retry = self.point(tws * KNOT, twa, n["_x"])
+                        if retry["converged"]:
+                            grid[tws, twa] = retry
+                            break
+        return pd.DataFrame([grid[t, a] for t in tws_l for a in twa_l]).drop(columns=["_x"])
+
+
+def best_vmg(polar: pd.DataFrame) -> pd.DataFrame:
+    """Best upwind and downwind VMG per true wind speed, over converged points only."""
+    ok = polar[polar["converged"]]
+    rows = []
+    for tws, g in ok.groupby("tws_kn"):
+        up, down = g.loc[g["vmg_kn"].idxmax()], g.loc[g["vmg_kn"].idxmin()]
+        rows.append({"tws_kn": tws, "upwind_twa_deg": up["twa_deg"], "upwind_vmg_kn": up["vmg_kn"],
+                     "upwind_speed_kn": up["speed_kn"], "downwind_twa_deg": down["twa_deg"],
+                     "downwind_vmg_kn": -down["vmg_kn"], "downwind_speed_kn": down["speed_kn"]})
+    return pd.DataFrame(rows)
+
+
+def polar_table(polar: pd.DataFrame) -> str:
+    """The TWA x TWS table routing tools read (OpenCPN / Expedition style, tab-separated:
+    first row ``TWA\TWS`` and the wind speeds in knots, then one row per TWA with boat speeds
+    in knots; a point that did not converge is left empty)."""
+    ok = polar.copy()
+    ok.loc[~ok["converged"], "speed_kn"] = np.nan
+    wide = ok.pivot(index="twa_deg", columns="tws_kn", values="speed_kn")
+    lines = ["TWA\\TWS\t" + "\t".join(f"{t:g}" for t in wide.columns)]
+    for twa, row in wide.iterrows():
+        lines.append(f"{twa:g}\t" + "\t".join("" if np.isnan(v) else f"{v:.2f}" for v in row))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,116 @@
+"""The VPP on the default First Class 8 (Delft hull): physics, balances, status, bad input."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from carene.sim.aero import apparent_wind
+from carene.sim.boat import delft_hull, read_boat
+from carene.sim.vpp import KNOT, VPP, best_vmg, polar_table, tabulate_delft
+
+ROOT = Path(__file__).resolve().parent.parent
+BOAT = ROOT / "data" / "boat.toml"
+
+
+@pytest.fixture(scope="module")
+def vpp():
+    boat = read_boat(BOAT)
+    return VPP(boat, tabulate_delft(delft_hull(boat), boat.mass.displacement_kg))
+
+
+@pytest.fixture(scope="module")
+def polar(vpp):
+    return vpp.polar([4.0, 8.0, 12.0, 16.0, 20.0], [30, 35, 40, 45, 50, 60, 90, 120, 150, 180])
+
+
+def test_apparent_wind_by_hand():
+    # Beam reach: true wind 10 m/s from 90 deg, boat 5 m/s: AWS = sqrt(125), AWA = atan2(10, 5).
+    aws, awa, aws_e, awa_e = apparent_wind(10.0, np.pi / 2, 5.0, 0.0)
+    assert aws == pytest.approx(np.sqrt(125.0)) and awa == pytest.approx(np.arctan2(10, 5))
+    # Heel turns the sail plane: tan(AWA_e) = tan(AWA) cos(heel).
+    _, awa0, _, awa_e = apparent_wind(6.0, np.radians(45), 3.0, np.radians(20))
+    assert np.tan(awa_e) == pytest.approx(np.tan(awa0) * np.cos(np.radians(20)))
+
+
+def test_every_point_converges_with_balances_held(polar):
+    assert polar["converged"].all(), polar[~polar["converged"]][["tws_kn", "twa_deg", "status"]]
+    assert (polar["balance_residual"] < 1e-6).all()
+
+
+def test_balances_recomputed_independently(vpp, polar):
+    """Surge, sway, roll and yaw from the hull table and the sail model, summed here."""
+    import casadi as ca
+
+    from carene.fits.water import GRAVITY
+    from carene.sim.aero import sail_forces
+
+    r = polar[(polar["tws_kn"] == 12.0) & (polar["twa_deg"] == 45)].iloc[0]
+    x = [r.speed_kn * KNOT, r.heel_deg, r.leeway_deg, r.rudder_deg]
+    hyd = np.asarray(vpp.hull.function(x)).ravel()
+    aero = sail_forces(vpp.boat.sails, 12.0 * KNOT, np.radians(45), x[0], np.radians(r.heel_deg),
+                       r.reef, r.flat, ca)
+    m = vpp.boat.mass
+    rm = m.displacement_kg * GRAVITY * m.gm_m * np.sin(np.radians(r.heel_deg)) \
+        + r.crew * m.crew_mass_kg * GRAVITY * m.crew_arm_m * np.cos(np.radians(r.heel_deg))
+    scale = m.displacement_kg * GRAVITY
+    assert abs(float(aero["drive_N"]) - hyd[0]) < 1e-5 * scale
+    assert abs(float(aero["side_N"]) - hyd[1]) < 1e-5 * scale
+    assert abs(float(aero["heel_moment_Nm"]) + hyd[2] - rm) < 1e-5 * scale
+    assert abs(float(aero["yaw_moment_Nm"]) + hyd[3]) < 1e-5 * scale
+
+
+def test_speed_rises_with_wind_until_hull_speed(polar):
+    for twa in (45, 90, 150):
+        s = polar[polar["twa_deg"] == twa].sort_values("tws_kn")["speed_kn"].to_numpy()
+        assert np.all(np.diff(s) > -1e-6)
+    up = polar[polar["twa_deg"] == 45].sort_values("tws_kn")["speed_kn"].to_numpy()
+    assert up[-1] - up[-2] < 0.5 * (up[1] - up[0])      # hull speed limits the gain
+    # Held below Fn 0.5, where wave resistance climbs steeply (a light boat can pass the
+    # 1.34 sqrt(LWL ft) rule of thumb, Fn 0.40).
+    assert up[-1] * KNOT / np.sqrt(9.80665 * 7.10) < 0.5
+
+
+def test_heel_within_limit_by_depowering(polar, vpp):
+    limit = vpp.boat.sails.max_heel_deg
+    assert polar["heel_deg"].max() <= limit + 1e-6
+    at_limit = polar[polar["heel_deg"] > limit - 0.01]
+    assert len(at_limit) and ((at_limit["reef"] < 0.999) | (at_limit["flat"] < 0.999)).all()
+
+
+def test_best_upwind_vmg_angle(polar):
+    best = best_vmg(polar)
+    assert best["upwind_twa_deg"].between(35, 50).all()
+    assert (best["downwind_twa_deg"] >= 120).all()
+
+
+def test_polar_table_format(polar):
+    text = polar_table(polar)
+    lines = text.splitlines()
+    assert lines[0].split("\t") == ["TWA\\TWS", "4", "8", "12", "16", "20"]
+    assert len(lines) == 11 and all(len(line.split("\t")) == 6 for line in lines)
+
+
+BAD = [
+    ("missing sails", lambda t: t[:t.index("[sails]")], "missing section [sails]", False),
+    ("negative area", lambda t: t.replace("main_area_m2 = 20.3", "main_area_m2 = -20.3"),
+     "sails.main_area_m2 must be positive", True),
+    ("unknown key", lambda t: t.replace("gm_m = 1.0 ", "gm = 1.0 "), "unknown key 'gm'", True),
+]
+
+
+@pytest.mark.parametrize("name,change,message,has_row", BAD, ids=[b[0] for b in BAD])
+def test_bad_boat_files(tmp_path, cli, name, change, message, has_row):
+    path = tmp_path / "boat.toml"
+    path.write_text(change(BOAT.read_text()))
+    code, _, err = cli("vpp", path, "--tws", "10", "--twa", "45")
+    assert code == 2 and err.count("\n") == 1
+    assert re.match(rf"error: {re.escape(str(path))}{':[0-9]+' if has_row else ''}: ", err), err
+    assert message in err
+
+
+@pytest.mark.parametrize("twa", ["20:200:10", "-5,40"])
+def test_twa_outside_range(cli, twa):
+    code, _, err = cli("vpp", BOAT, "--tws", "10", "--twa", twa)
+    assert code == 2 and "--twa" in err and "0 to 180" in err
