@@ -21,15 +21,19 @@ demo: $(STAMP)
 	$(BIN)/carene tank $(DEMO)/campaign.toml $(DEMO)/plan.csv --out $(DEMO)/measured.csv --truth $(DEMO)/truth.csv --force
 	$(BIN)/carene scale $(DEMO)/campaign.toml $(DEMO)/measured.csv --out $(DEMO)/fullscale.csv --force
 	$(BIN)/carene fit $(DEMO)/campaign.toml $(DEMO)/fullscale.csv --order 3 --out $(DEMO)/hull.json --force
+	$(BIN)/carene vpp $(DEMO)/boat.toml --tws 4:20:2 --twa 30:180:5 --out $(DEMO)/polar.csv --polar-file $(DEMO)/polar.pol --force
 	$(BIN)/carene report $(DEMO) --out $(DEMO)/report.html --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	$(BIN)/python benchmarks/bench_plan.py
 	$(BIN)/python benchmarks/bench_delft.py
 	$(BIN)/python benchmarks/bench_fit.py
+	$(BIN)/python benchmarks/bench_truth.py
+	$(BIN)/python benchmarks/bench_vpp.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

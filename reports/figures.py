@@ -12,7 +12,7 @@ from itertools import combinations
 
 import numpy as np
 
-__all__ = ["plan_projections", "run_sheet_timeline", "prohaska_plot", "main_effects",
+__all__ = ["polar_diagram", "vmg_against_tws", "plan_projections", "run_sheet_timeline", "prohaska_plot", "main_effects",
            "interaction_surface", "heel_trim_at_speeds", "speed_trim_interaction",
            "residual_histograms", "predicted_vs_measured"]
 
@@ -229,5 +229,40 @@ def predicted_vs_measured(model):
     ax.set_xlabel(f"measured {model.response}")
     ax.set_ylabel(f"fitted {model.response}")
     ax.set_title(f"order {model.order}, {model.method}")
+    fig.tight_layout()
+    return fig
+
+
+def polar_diagram(polar):
+    """Boat speed against true wind angle, one curve per true wind speed (converged points)."""
+    plt = _plt()
+    fig = plt.figure(figsize=(6, 6))
+    ax = fig.add_subplot(projection="polar")
+    ax.set_theta_zero_location("N")
+    ax.set_theta_direction(-1)
+    ax.set_thetamax(180)
+    for tws, g in polar[polar["converged"]].groupby("tws_kn"):
+        g = g.sort_values("twa_deg")
+        ax.plot(np.radians(g["twa_deg"]), g["speed_kn"], label=f"{tws:g} kn")
+    ax.set_title("boat speed (kn) against TWA")
+    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.9, 0.0))
+    fig.tight_layout()
+    return fig
+
+
+def vmg_against_tws(best):
+    """Best upwind and downwind VMG against TWS, with their angles."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    a1.plot(best["tws_kn"], best["upwind_vmg_kn"], "o-", label="upwind")
+    a1.plot(best["tws_kn"], best["downwind_vmg_kn"], "s-", label="downwind")
+    a1.set_xlabel("TWS (kn)")
+    a1.set_ylabel("best VMG (kn)")
+    a1.legend()
+    a2.plot(best["tws_kn"], best["upwind_twa_deg"], "o-", label="upwind")
+    a2.plot(best["tws_kn"], best["downwind_twa_deg"], "s-", label="downwind")
+    a2.set_xlabel("TWS (kn)")
+    a2.set_ylabel("TWA of best VMG (deg)")
+    a2.legend()
     fig.tight_layout()
     return fig

@@ -19,7 +19,8 @@ import pandas as pd
 
 __all__ = ["build_report", "REPORT_FILES"]
 
-REPORT_FILES = ["campaign.toml", "plan.csv", "measured.csv", "fullscale.csv", "hull.json"]
+REPORT_FILES = ["campaign.toml", "plan.csv", "measured.csv", "fullscale.csv", "hull.json",
+                "boat.toml", "polar.csv"]
 
 _STYLE = """
 body{font-family:system-ui,sans-serif;max-width:1150px;margin:2em auto;padding:0 1em;color:#222}
@@ -202,8 +203,26 @@ def build_report(folder) -> tuple[str, dict]:
         parts.append("<p class=note>No fitted hull in this folder.</p>")
 
     section("Polar and race")
-    parts.append("<p class=note>The VPP and the simulator are not built yet: no polar and no "
-                 "race in this report.</p>")
+    if (folder / "polar.csv").exists():
+        from carene.sim.vpp import best_vmg
+
+        polar = pd.read_csv(folder / "polar.csv")
+        n_ok = int(polar["converged"].sum())
+        parts.append(f"<p>VPP on the Delft hull of <code>boat.toml</code>: {n_ok} of "
+                     f"{len(polar)} points converged.</p>")
+        bad = polar[~polar["converged"]]
+        if len(bad):
+            parts.append(_table(bad[["tws_kn", "twa_deg", "status"]].set_index("tws_kn")))
+        best = best_vmg(polar)
+        parts.append(_table(best.set_index("tws_kn"), "{:.2f}"))
+        parts.append(_img(F.polar_diagram(polar), "polar diagram"))
+        parts.append(_img(F.vmg_against_tws(best), "best VMG"))
+        n_fig += 2
+        wide = polar.pivot(index="twa_deg", columns="tws_kn", values="speed_kn")
+        parts.append("<p>Boat speed (kn), TWA rows and TWS columns:</p>" + _table(wide, "{:.2f}"))
+    else:
+        parts.append("<p class=note>No polar in this folder (<code>carene vpp</code>).</p>")
+    parts.append("<p class=note>The simulator and the match race are not built yet.</p>")
     doc = ("<!DOCTYPE html><html lang=en><head><meta charset=utf-8>"
            f"<title>carene report: {html.escape(c.model.name)}</title><style>{_STYLE}</style>"
            f"</head><body>{''.join(parts)}{_SCRIPT}</body></html>")

@@ -60,9 +60,24 @@ def test_every_figure_renders(folder, tmp_path, default_plan, default_campaign):
         "speed_trim": F.speed_trim_interaction(ct),
         "residuals": F.residual_histograms({1: np.random.default_rng(0).normal(0, 0.05, 100)}, "ct"),
         "fitted": F.predicted_vs_measured(_refit(folder, c)),
+        "polar": F.polar_diagram(_polar()),
+        "vmg": F.vmg_against_tws(_best()),
     }
     for name, fig in figs.items():
         _save(fig, tmp_path / f"{name}.png")
+
+
+def _polar():
+    tws, twa = np.meshgrid([6.0, 10.0], np.arange(30, 181, 10), indexing="ij")
+    speed = np.sqrt(tws) * 2 * np.sin(np.radians(twa) / 1.5)
+    return pd.DataFrame({"tws_kn": tws.ravel(), "twa_deg": twa.ravel(), "speed_kn": speed.ravel(),
+                         "vmg_kn": (speed * np.cos(np.radians(twa))).ravel(), "converged": True})
+
+
+def _best():
+    from carene.sim.vpp import best_vmg
+
+    return best_vmg(_polar())
 
 
 def _refit(folder, c):

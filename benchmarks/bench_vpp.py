@@ -1,0 +1,87 @@
+"""Times the default polar (First Class 8, Delft hull, 9 TWS x 31 TWA) and, in the same run,
+python-vpp 1.0.0 (PyPI, the `bench` extra) on its own YD-41 example, and prints the time per
+point of both and their ratio.
+
+Run: python benchmarks/bench_vpp.py [--pvpp-tws N]   (python-vpp on the first N wind speeds of
+its example grid, default 3, to keep the run short; its time per point is what is compared)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from carene.sim.boat import delft_hull, read_boat
+from carene.sim.vpp import VPP, tabulate_delft
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def carene_polar():
+    t0 = time.perf_counter()
+    boat = read_boat(ROOT / "data" / "boat.toml")
+    table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
+    t1 = time.perf_counter()
+    vpp = VPP(boat, table)
+    t2 = time.perf_counter()
+    polar = vpp.polar(list(np.arange(4.0, 22.0, 2.0)), list(np.linspace(30.0, 180.0, 31)))
+    t3 = time.perf_counter()
+    return polar, t1 - t0, t2 - t1, t3 - t2
+
+
+def python_vpp_points(n_tws: int):
+    try:
+        from python_vpp import VPP as PVPP, Jib, Keel, Kite, Main, Rudder, Yacht
+    except ImportError:
+        return None
+    yacht = Yacht(Name="YD41", Lwl=11.90, Vol=6.05, Bwl=3.18, Tc=0.4, WSA=28.20, Tmax=2.30,
+                  Amax=1.051, Mass=6500, Ff=1.5, Fa=1.5, Boa=4.2, Loa=12.5,
+                  App=[Keel(Cu=1.00, Cl=0.78, Span=1.90), Rudder(Cu=0.48, Cl=0.22, Span=1.15)],
+                  Sails=[Main("MN1", P=16.60, E=5.60, Roach=0.1, BAD=1.0),
+                         Jib("J1", I=16.20, J=5.10, LPG=5.40, HBI=1.8),
+                         Kite("A2", area=150.0, vce=9.55)])
+    vpp = PVPP(Yacht=yacht)
+    tws = np.arange(4.0, 22.0, 2.0)[:n_tws]
+    twa = np.linspace(30.0, 180.0, 31)
+    vpp.set_analysis(tws_range=tws, twa_range=twa)
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as d:
+        os.chdir(d)          # python-vpp writes results files into the working directory
+        try:
+            t = time.perf_counter()
+            vpp.run()
+            dt = time.perf_counter() - t
+        finally:
+            os.chdir(cwd)
+    # python-vpp solves each point for each sail set (main + jib, main + kite).
+    return dt, len(tws) * len(twa)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pvpp-tws", type=int, default=3)
+    args = ap.parse_args()
+    polar, t_tab, t_build, t_solve = carene_polar()
+    n = len(polar)
+    print("carene VPP, First Class 8 on the Delft hull, 9 TWS x 31 TWA")
+    print(f"  tabulate the hull      {t_tab:8.2f} s")
+    print(f"  build the NLP          {t_build:8.2f} s (once per boat)")
+    print(f"  solve {n} points       {t_solve:8.2f} s, {1e3 * t_solve / n:.1f} ms a point, "
+          f"{int(polar['converged'].sum())} converged")
+    res = python_vpp_points(args.pvpp_tws)
+    if res is None:
+        print("python-vpp is not installed (pip install -e '.[bench]'): no comparison")
+        return
+    dt, m = res
+    print(f"python-vpp 1.0.0, YD-41 example, {m} points: {dt:.2f} s, {1e3 * dt / m:.1f} ms a point")
+    print(f"time per point, python-vpp / carene: {(dt / m) / (t_solve / n):.1f}x "
+          f"(carene's NLP build not counted; with it: {(dt / m) / ((t_solve + t_build) / n):.1f}x)")
+
+
+if __name__ == "__main__":
+    main()
