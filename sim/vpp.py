@@ -183,7 +183,7 @@ def best_vmg(polar: pd.DataFrame) -> pd.DataFrame:
 
 
 def polar_table(polar: pd.DataFrame) -> str:
-    """The TWA x TWS table routing tools read (OpenCPN / Expedition style, tab-separated:
+    r"""The TWA x TWS table routing tools read (OpenCPN / Expedition style, tab-separated:
     first row ``TWA\TWS`` and the wind speeds in knots, then one row per TWA with boat speeds
     in knots; a point that did not converge is left empty)."""
     ok = polar.copy()
