@@ -19,7 +19,7 @@ from .errors import InputError
 from .factors import CAMPAIGN_FACTORS, Factor
 
 __all__ = ["ModelParticulars", "PlanSettings", "Tank", "Campaign", "ProhaskaRuns",
-           "read_campaign", "parse_campaign"]
+           "read_campaign", "parse_campaign", "read_section", "read_input_text"]
 
 
 @dataclass(frozen=True)
@@ -184,27 +184,40 @@ def _typed(value, kind, what: str):
     return value
 
 
-def _section(doc: dict, name: str, keys: dict, loc: _Locator, src: str, required: set[str]):
+def read_section(doc: dict, name: str, keys: dict, loc: "_Locator", src: str,
+                 required: set[str], positive=frozenset(), nonnegative=frozenset()) -> dict:
+    """One TOML table checked key by key: known keys, their types, signs, the required ones.
+
+    ``keys`` maps each allowed key to its type (float, int, bool, str, list of numbers, dict);
+    ``positive`` and ``nonnegative`` name the keys whose sign is checked. Every fault is an
+    :class:`InputError` at the key's line. Shared by the campaign and the boat files.
+    """
     table = doc.get(name)
     if not isinstance(table, dict):
         raise InputError(f"missing section [{name}]", src)
     out = {}
     for key, value in table.items():
+        line = loc.line(name, key)
         if key not in keys:
             raise InputError(f"unknown key {key!r} in [{name}]; expected one of "
-                             f"{', '.join(sorted(keys))}", src, loc.line(name, key))
+                             f"{', '.join(sorted(keys))}", src, line)
         try:
             out[key] = _typed(value, keys[key], f"{name}.{key}")
         except ValueError as e:
-            raise InputError(str(e), src, loc.line(name, key)) from None
-        if key in _POSITIVE and out[key] <= 0:
-            raise InputError(f"{name}.{key} must be positive, got {value!r}", src, loc.line(name, key))
-        if keys[key] is float and key.endswith("_s") and out[key] < 0:
-            raise InputError(f"{name}.{key} must not be negative, got {value!r}", src,
-                             loc.line(name, key))
+            raise InputError(str(e), src, line) from None
+        if key in positive and out[key] <= 0:
+            raise InputError(f"{name}.{key} must be positive, got {value!r}", src, line)
+        if key in nonnegative and out[key] < 0:
+            raise InputError(f"{name}.{key} must not be negative, got {value!r}", src, line)
     for key in sorted(required - out.keys()):
         raise InputError(f"[{name}] lacks {key!r}", src, loc.line(name))
     return out
+
+
+def _section(doc: dict, name: str, keys: dict, loc: "_Locator", src: str, required: set[str]):
+    # Campaign rules: the listed quantities positive, times (``*_s``) not negative.
+    times = {k for k, kind in keys.items() if kind is float and k.endswith("_s")}
+    return read_section(doc, name, keys, loc, src, required, _POSITIVE, times)
 
 
 def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
@@ -324,16 +337,20 @@ class _SubLocator:
         return self.loc.line(self.header, key)
 
 
-def read_campaign(path) -> Campaign:
-    """Read a campaign file; faults are :class:`InputError` with the file and line."""
+def read_input_text(path) -> str:
+    """The text of a file a person wrote; a missing or unreadable file is an InputError."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError("no such file", str(path)) from None
     except (OSError, UnicodeDecodeError) as e:
         raise InputError(f"cannot read: {e}", str(path)) from None
-    return parse_campaign(text, str(path))
+
+
+def read_campaign(path) -> Campaign:
+    """Read a campaign file; faults are :class:`InputError` with the file and line."""
+    return parse_campaign(read_input_text(path), str(path))
 
 
 def line_of(campaign: Campaign, section: str, key: str) -> int | None:

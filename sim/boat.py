@@ -9,12 +9,10 @@ centre of effort's lead, windage, the heel limit, the wind gradient switch). Fau
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 
-from carene.doe.campaign import _Locator
+from carene.doe.campaign import _Locator, read_input_text, read_section
 from carene.doe.errors import InputError
 
 __all__ = ["Sails", "Mass", "Boat", "read_boat", "parse_boat"]
@@ -65,33 +63,11 @@ _NONNEG = {"crew_mass_kg", "crew_arm_m", "windage_cda_m2", "keel_x_m", "rudder_x
 
 
 def _section(doc, name, keys, loc, src, required):
-    table = doc.get(name)
-    if not isinstance(table, dict):
-        raise InputError(f"missing section [{name}]", src)
-    out = {}
-    for k, v in table.items():
-        line = loc.line(name, k)
-        if k not in keys:
-            raise InputError(f"unknown key {k!r} in [{name}]; expected one of "
-                             f"{', '.join(sorted(keys))}", src, line)
-        kind = keys[k]
-        if kind is float:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(f"{name}.{k} must be a number, got {v!r}", src, line)
-            v = float(v)
-            if k in _NONNEG:
-                if v < 0:
-                    raise InputError(f"{name}.{k} must not be negative, got {v:g}", src, line)
-            elif v <= 0 and k not in ("ce_lead_m",):
-                raise InputError(f"{name}.{k} must be positive, got {v:g}", src, line)
-        elif kind is bool and not isinstance(v, bool):
-            raise InputError(f"{name}.{k} must be true or false", src, line)
-        elif kind is str and not isinstance(v, str):
-            raise InputError(f"{name}.{k} must be text", src, line)
-        out[k] = v
-    for k in sorted(required - out.keys()):
-        raise InputError(f"[{name}] lacks {k!r}", src, loc.line(name))
-    return out
+    # Lengths, areas, masses positive; offsets and the crew may be zero; the centre of
+    # effort's lead may have either sign.
+    floats = {k for k, kind in keys.items() if kind is float}
+    return read_section(doc, name, keys, loc, src, required,
+                        positive=floats - _NONNEG - {"ce_lead_m"}, nonnegative=_NONNEG)
 
 
 def parse_boat(text: str, source: str = "<boat>") -> Boat:
@@ -126,12 +102,8 @@ def parse_boat(text: str, source: str = "<boat>") -> Boat:
 
 
 def read_boat(path) -> Boat:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", str(path)) from None
-    return parse_boat(text, str(path))
+    """Read a boat file; faults are :class:`InputError` with the file and line."""
+    return parse_boat(read_input_text(path), str(path))
 
 
 def delft_hull(boat: Boat):
