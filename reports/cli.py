@@ -96,8 +96,8 @@ def init(
     force: bool = typer.Option(False, "--force", help="Overwrite files that exist."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ):
-    """Write the embedded default files (the First Class 8 campaign) into DIRECTORY, commented,
-    for you to start from."""
+    """Write the embedded default files (the First Class 8 campaign and boat) into DIRECTORY,
+    commented, for you to start from."""
     from carene.data import DEFAULT_FILES, read_text
 
     written = []
