@@ -681,6 +681,8 @@ def _grid(text: str, what: str, lo: float, hi: float) -> list[float]:
 @app.command()
 def vpp(
     boat_toml: Path = typer.Argument(..., help="Boat file (TOML, full scale)."),
+    hull_json: Optional[Path] = typer.Option(None, "--hull", help="A fitted hull (from `carene "
+                                             "fit`, ship scale) instead of the Delft hull."),
     tws: str = typer.Option("4:20:2", "--tws", help="True wind speeds, knots (a:b:step or a,b)."),
     twa: str = typer.Option("30:180:5", "--twa", help="True wind angles, degrees, 0 to 180."),
     out: Optional[Path] = typer.Option(None, "--out", help="Write the polar table (CSV) here."),
@@ -692,15 +694,34 @@ def vpp(
     """Predict how the boat sails: for each true wind speed and angle, the steady state where
     the sails balance the Delft hull (speed, heel, leeway, rudder, reef, flat, crew), with each
     point's convergence status; the best upwind and downwind VMG per wind speed."""
+    from carene.doe.campaign import read_input_text
+    from carene.fits.hull import FittedHull
     from carene.sim.boat import delft_hull, read_boat
-    from carene.sim.vpp import VPP, best_vmg, polar_table, tabulate_delft
+    from carene.sim.vpp import VPP, best_vmg, polar_table, tabulate_delft, tabulate_fitted
 
     boat = read_boat(boat_toml)
+    fitted = None
+    if hull_json is not None:
+        try:
+            fitted = FittedHull.loads(read_input_text(hull_json))
+        except ValueError as e:
+            fail(str(e), str(hull_json))
+        if fitted.scale != "ship":
+            fail(f"the fitted hull is at {fitted.scale} scale; the VPP sails the ship "
+                 "(fit with --scale ship)", str(hull_json))
     tws_kn = _grid(tws, "--tws", 0.5, 60.0)
     twa_deg = _grid(twa, "--twa", 0.0, 180.0)
     with progress(as_json) as bar:
         task = bar.add_task("tabulating the hull and building the VPP", total=None)
-        solver = VPP(boat, tabulate_delft(delft_hull(boat), boat.mass.displacement_kg))
+        delft = delft_hull(boat)
+        if fitted is None:
+            table = tabulate_delft(delft, boat.mass.displacement_kg)
+        else:
+            try:
+                table = tabulate_fitted(fitted, delft, boat.mass.displacement_kg)
+            except ValueError as e:
+                fail(str(e), str(hull_json))
+        solver = VPP(boat, table)
         bar.update(task, description=f"solving {len(tws_kn) * len(twa_deg)} points")
         polar = solver.polar(tws_kn, twa_deg)
     best = best_vmg(polar)
@@ -710,6 +731,8 @@ def vpp(
         write_atomic(polar_file, polar_table(polar), force)
     failed = polar[~polar["converged"]]
     summary = {"points": int(len(polar)), "converged": int(polar["converged"].sum()),
+               "hull": "delft" if fitted is None else str(hull_json),
+               "outside_tested_box": int(polar["outside_tested_box"].sum()),
                "not_converged": failed[["tws_kn", "twa_deg", "status"]].to_dict(orient="records"),
                "best_vmg": best.to_dict(orient="records"),
                "max_balance_residual": float(polar.loc[polar["converged"], "balance_residual"].max())
@@ -721,6 +744,9 @@ def vpp(
                   f" (balances to {summary['max_balance_residual']:.1e} of the force scale)")
     for r in failed.itertuples():
         console.print(f"  [yellow]not converged[/yellow]: TWS {r.tws_kn:g} kn, TWA {r.twa_deg:g}°: {r.status}")
+    if summary["outside_tested_box"]:
+        console.print(f"  [yellow]{summary['outside_tested_box']} points sail outside the box the "
+                      "hull was tested in[/yellow] (extrapolated; column outside_tested_box)")
     table = Table(title="best VMG")
     for col in ("TWS kn", "upwind TWA", "VMG kn", "speed kn", "downwind TWA", "VMG kn ", "speed kn "):
         table.add_column(col, justify="right")

@@ -33,7 +33,8 @@ import pandas as pd
 from carene.fits.water import GRAVITY, water
 from .aero import sail_forces
 
-__all__ = ["HullTable", "tabulate_delft", "VPP", "KNOT", "best_vmg", "polar_table"]
+__all__ = ["HullTable", "tabulate_delft", "tabulate_fitted", "VPP", "KNOT", "best_vmg",
+           "polar_table"]
 
 KNOT = 0.514444
 
@@ -74,6 +75,54 @@ def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=No
     box = {"speed_mps": (speeds[0], speeds[-1]), "heel_deg": (heels[0], heels[-1]),
            "leeway_deg": (leeways[0], leeways[-1]), "rudder_deg": (rudders[0], rudders[-1])}
     return HullTable(ca.Function("hull", [x], [out]), box)
+
+
+FITTED_RESPONSES = ("drag_N_ship", "side_force_N_ship", "heel_moment_Nm_ship",
+                    "yaw_moment_Nm_ship")
+
+
+def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None, heels=None,
+                    leeways=None, rudders=None) -> HullTable:
+    """Tabulate a fitted hull (ship scale) for the VPP.
+
+    The tank measured the hull with its rudder at zero, so the fitted tables have no rudder
+    term: the rudder's increment comes from the lifting-surface model of the Delft hull,
+    ``Delft(rudder) - Delft(0)``, added to the fitted forces (trim level). The box the hull was
+    fitted on is returned with the table so that solutions outside it can be flagged.
+    """
+    import casadi as ca
+
+    missing = [r for r in FITTED_RESPONSES if r not in fitted.models]
+    if missing:
+        raise ValueError(f"the fitted hull lacks {', '.join(missing)} (fit them at ship scale)")
+    sea = sea or water(15.0, "sea")
+    speeds = np.linspace(0.2, 6.0, 24) if speeds is None else np.asarray(speeds, float)
+    heels = np.linspace(0.0, 35.0, 8) if heels is None else np.asarray(heels, float)
+    leeways = np.linspace(-6.0, 12.0, 13) if leeways is None else np.asarray(leeways, float)
+    rudders = np.linspace(-15.0, 15.0, 11) if rudders is None else np.asarray(rudders, float)
+    g = np.meshgrid(speeds, heels, leeways, rudders, indexing="ij")
+    flat = {k: v.ravel() for k, v in zip(("speed_mps", "heel_deg", "leeway_deg", "rudder_deg"), g)}
+    points = {"speed_mps": flat["speed_mps"], "heel_deg": flat["heel_deg"], "trim_deg": 0.0 * flat["speed_mps"],
+              "leeway_deg": flat["leeway_deg"],
+              "displacement_kg": np.full(flat["speed_mps"].shape, displacement_kg)}
+    with_rudder = delft.forces(flat["speed_mps"], flat["heel_deg"], 0.0, flat["leeway_deg"],
+                               displacement_kg, sea, flat["rudder_deg"])
+    no_rudder = delft.forces(flat["speed_mps"], flat["heel_deg"], 0.0, flat["leeway_deg"],
+                             displacement_kg, sea, 0.0)
+    axes = [speeds.tolist(), heels.tolist(), leeways.tolist(), rudders.tolist()]
+    funcs = []
+    for resp, col in zip(FITTED_RESPONSES, ("drag_N", "side_force_N", "heel_moment_Nm",
+                                            "yaw_moment_Nm")):
+        values = fitted.models[resp].predict(points) + (with_rudder[col] - no_rudder[col]).to_numpy()
+        funcs.append(ca.interpolant(f"fitted_{col}", "bspline", axes,
+                                    values.reshape(g[0].shape).ravel(order="F"),
+                                    {"algorithm": "smooth_linear"}))
+    x = ca.MX.sym("x", 4)
+    out = ca.vertcat(*[fn(x) for fn in funcs])
+    box = {"speed_mps": (speeds[0], speeds[-1]), "heel_deg": (heels[0], heels[-1]),
+           "leeway_deg": (leeways[0], leeways[-1]), "rudder_deg": (rudders[0], rudders[-1])}
+    tested = {f.name: (f.levels[0], f.levels[-1]) for f in fitted.models[FITTED_RESPONSES[0]].factors}
+    return HullTable(ca.Function("hull", [x], [out]), box | {"tested": tested})
 
 
 class VPP:
@@ -132,7 +181,13 @@ class VPP:
         x, success, status = max(ok, key=lambda t: t[0][0]) if ok else tries[-1]
         g = np.asarray(self._balances(x, [tws_mps, twa])).ravel()
         awa, aws = (float(a) for a in self._aero(x, [tws_mps, twa]))
+        tested = self.hull.box.get("tested")
+        outside = bool(tested) and not (
+            tested["speed"][0] - 1e-9 <= x[0] <= tested["speed"][1] + 1e-9
+            and tested["heel"][0] - 1e-9 <= x[1] <= tested["heel"][1] + 1e-9
+            and tested["leeway"][0] - 1e-9 <= x[2] <= tested["leeway"][1] + 1e-9)
         return {"tws_kn": tws_mps / KNOT, "twa_deg": twa_deg, "speed_kn": x[0] / KNOT,
+                "outside_tested_box": outside,
                 "heel_deg": x[1], "leeway_deg": x[2], "rudder_deg": x[3], "reef": x[4],
                 "flat": x[5], "crew": x[6], "awa_deg": np.degrees(awa), "aws_kn": aws / KNOT,
                 "vmg_kn": x[0] * np.cos(twa) / KNOT, "converged": success, "status": status,

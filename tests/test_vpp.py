@@ -114,3 +114,27 @@ def test_bad_boat_files(tmp_path, cli, name, change, message, has_row):
 def test_twa_outside_range(cli, twa):
     code, _, err = cli("vpp", BOAT, "--tws", "10", "--twa", twa)
     assert code == 2 and "--twa" in err and "0 to 180" in err
+
+
+def test_vpp_sails_a_fitted_hull_and_flags_the_box(tmp_path, cli):
+    """plan → tank → scale → fit → VPP, with the points outside the tested box flagged."""
+    full, hull = tmp_path / "full.csv", tmp_path / "hull.json"
+    campaign = ROOT / "data" / "campaign.toml"
+    assert cli("scale", campaign, ROOT / "data" / "measured.csv", "--out", full)[0] == 0
+    assert cli("fit", campaign, full, "--order", "2", "--folds", "3", "--out", hull, "--responses",
+               "drag_N,side_force_N,heel_moment_Nm,yaw_moment_Nm")[0] == 0
+    import json
+
+    code, out, err = cli("vpp", BOAT, "--hull", hull, "--tws", "6,12", "--twa", "40,90,170", "--json")
+    assert code == 0, err
+    s = json.loads(out)
+    assert s["hull"] == str(hull) and s["converged"] >= 4
+    # 6 kn of wind downwind: slower than the slowest tested speed, so outside the box.
+    assert s["outside_tested_box"] >= 1
+
+
+def test_hull_file_of_another_schema_version(tmp_path, cli):
+    path = tmp_path / "hull.json"
+    path.write_text('{"schema": "carene.fitted_hull", "schema_version": 99, "responses": {}}')
+    code, _, err = cli("vpp", BOAT, "--hull", path, "--tws", "10", "--twa", "45")
+    assert code == 2 and "schema version" in err and err.startswith(f"error: {path}: ")
