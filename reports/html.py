@@ -208,8 +208,10 @@ def build_report(folder) -> tuple[str, dict]:
 
         polar = pd.read_csv(folder / "polar.csv")
         n_ok = int(polar["converged"].sum())
-        parts.append(f"<p>VPP on the Delft hull of <code>boat.toml</code>: {n_ok} of "
-                     f"{len(polar)} points converged.</p>")
+        outside = int(polar.get("outside_tested_box", pd.Series(False, index=polar.index)).sum())
+        parts.append(f"<p>VPP of <code>boat.toml</code>: {n_ok} of {len(polar)} points "
+                     f"converged; {outside} sail outside the box the hull was tested in "
+                     "(extrapolated).</p>")
         bad = polar[~polar["converged"]]
         if len(bad):
             parts.append(_table(bad[["tws_kn", "twa_deg", "status"]].set_index("tws_kn")))
