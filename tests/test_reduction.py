@@ -189,3 +189,23 @@ def test_campaign_without_lambda(tmp_path, cli):
     path.write_text(text)
     code, _, err = cli("scale", path, MEASURED, "--out", tmp_path / "f.csv")
     assert code == 2 and "lacks 'scale'" in err and err.startswith(f"error: {path}:")
+
+
+def test_one_form_factor_per_heel(setup):
+    """Low-speed runs at two heel angles (zero leeway): one Prohaska fit each, and the
+    upright one recovers the virtual hull's form factor."""
+    c, s, hull, _ = setup
+    speeds = [0.40, 0.45, 0.50, 0.55, 0.60, 0.65, 0.70, 0.75]
+    rows = [{"run": i + 1, "config": i + 1, "speed_mps": v, "heel_deg": h, "trim_deg": 0.0,
+             "leeway_deg": 0.0, "displacement_kg": 100.0, "change": "prohaska (speed)",
+             "start_h": 0.1 * i, "day": 1}
+            for i, (h, v) in enumerate((h, v) for h in (0.0, 10.0) for v in speeds)]
+    low = pd.DataFrame(rows)
+    plan = pd.read_csv(ROOT / "data" / "plan.csv")
+    plan = plan[~plan["change"].str.startswith("prohaska")]
+    sheet = pd.concat([low, plan], ignore_index=True)
+    m, _ = tow_run_sheet(sheet, hull, TankFaults.perfect())
+    red = reduce_measurements(m, s, c.factors, 0.0, 100.0, per_heel=True)
+    assert set(red.by_heel) >= {0.0, 10.0}
+    assert red.by_heel[0.0].form_factor == pytest.approx(TRUE_FORM_FACTOR, abs=1e-4)
+    assert red.by_heel[10.0].n_points >= len(speeds)   # plus any plan run that qualifies
