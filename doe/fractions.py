@@ -215,7 +215,7 @@ def _rank_mod_p(a: np.ndarray, p: int) -> int:
 
 def best_fraction(groups: tuple[int, ...], p: int, k: int, seed: int = 0,
                   restarts: int = 8, max_sweeps: int = 20,
-                  easy: int | None = None) -> RegularFraction | None:
+                  easy: int | None = None, setup_deficit: int = 0) -> RegularFraction | None:
     """Minimum-aberration regular fraction in ``p^k`` runs found by local search.
 
     Each step replaces one column of G by the best of all projective points (scored in one
@@ -227,10 +227,16 @@ def best_fraction(groups: tuple[int, ...], p: int, k: int, seed: int = 0,
     ``easy`` names a factor that is cheap to change: among generators of equal pattern, the
     one whose other factors take the fewest distinct combinations (set-ups) is preferred, so
     the easy factor can be swept within a set-up. The pattern always comes first.
+
+    ``setup_deficit = d`` (with ``easy``) confines the other factors' columns to a subspace of
+    codimension d, so that every set-up of them holds ``p^d`` runs of the easy factor: the
+    best fraction under that constraint, which a tank may prefer for its time.
     """
     groups = tuple(int(m) for m in groups)
     n_c, n = sum(groups), len(groups)
     if k > n_c or k < max(groups) or p**k > MAX_RUNS:
+        return None
+    if setup_deficit and (easy is None or groups[easy] < setup_deficit):
         return None
     if k == n_c:
         g = np.eye(n_c, dtype=np.int64)
@@ -247,6 +253,11 @@ def best_fraction(groups: tuple[int, ...], p: int, k: int, seed: int = 0,
             class_of[int(np.searchsorted(np.cumsum((0,) + groups), s0))] = ci
     radix = np.cumprod([1] + [len(st) + 1 for _, st, _ in info][::-1])[::-1][1:]
     cells = int(np.prod([len(st) + 1 for _, st, _ in info]))
+
+    # Columns of the other factors may only take points of the subspace (last d coordinates 0).
+    in_subspace = np.all(points[:, k - setup_deficit:] == 0, axis=1) if setup_deficit \
+        else np.ones(len(points), dtype=bool)
+    confined = (col_group != easy) if setup_deficit else np.zeros(n_c, dtype=bool)
 
     def patterns_for(idx: np.ndarray, c: int) -> np.ndarray:
         """GWLP of every design obtained by putting each point in column c."""
@@ -266,6 +277,8 @@ def best_fraction(groups: tuple[int, ...], p: int, k: int, seed: int = 0,
         dist = np.bincount(flat, minlength=xp.shape[1] * cells).reshape(xp.shape[1], cells)
         pats = dist @ transform / n_runs
         pats[dist[:, 0] > 1, 1:] = np.inf   # rank below k: runs repeat
+        if confined[c]:
+            pats[~in_subspace, 1:] = np.inf
         return pats
 
     easy_cols = np.flatnonzero(col_group == easy) if easy is not None else np.array([], int)
@@ -282,6 +295,9 @@ def best_fraction(groups: tuple[int, ...], p: int, k: int, seed: int = 0,
         idx = np.concatenate([identity, rng.integers(len(points), size=n_c - k)])
         if restart:
             idx = idx[rng.permutation(n_c)]
+        if setup_deficit:
+            allowed = np.flatnonzero(in_subspace)
+            idx = np.where(confined, rng.choice(allowed, size=n_c), idx)
         w = None
         for _ in range(max_sweeps):
             improved = False
@@ -308,7 +324,9 @@ def best_fraction(groups: tuple[int, ...], p: int, k: int, seed: int = 0,
         if w is not None and (_better(w, best_w) or (
                 not _better(best_w, w) and setups(idx) < best_setup)):
             best_idx, best_w, best_setup = idx.copy(), w, setups(idx)
-    if best_w is None or best_w[1] > 0:
+    if best_w is None or best_w[1] > 0 or not np.all(np.isfinite(best_w)):
+        return None
+    if setup_deficit and not np.all(in_subspace[best_idx[confined]]):
         return None
     g = points[best_idx].T.copy()
     pattern = word_length_pattern(g, p, groups)

@@ -226,6 +226,7 @@ class Plan:
     alternatives: tuple[str, ...]
     considered: int
     diagnostics: Diagnostics = field(repr=False)
+    tank_friendly: tuple = field(default=(), repr=False)
 
     @property
     def levels(self) -> tuple[int, ...]:
@@ -345,8 +346,13 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
     if alternatives and any(budget % s for s in levels):
         best_key = (strength(codes, levels), int(np.asarray(codes).shape[0]))
         alts = _alternatives(factors, budget, order, seed, best_key)
+    friendly = ()
     if easy is not None and ortho:
         codes = arrange_for_tank(np.asarray(codes), levels, easy)
+        if kind == "regular fraction" and alternatives:
+            friendly = _tank_friendly(levels, int(np.asarray(codes).shape[0]), easy, seed,
+                                      _distinct_setups(np.asarray(codes), easy),
+                                      factors[easy].name)
     diag = diagnose(codes, levels, order)
     missing = [a for a in diag.aliases if len(a.term) <= order and not a.estimable]
     if missing and ortho:
@@ -363,7 +369,37 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
             except ValueError:
                 pass
     return Plan(factors, np.asarray(codes, dtype=np.int64), kind, descr, ortho, tuple(reasons),
-                tuple(alts), considered, diag)
+                tuple(alts), considered, diag, friendly)
+
+
+def _tank_friendly(levels, runs: int, easy: int, seed: int, setups_now: int, name: str):
+    """Fractions of the same size whose set-ups hold several runs of the easy factor.
+
+    Only for a single prime (the common two-level case): ``p^d`` easy-factor levels per set-up,
+    d = 1 .. the easy factor's pseudo-columns. Returns ((description, codes), ...) that cut the
+    number of set-ups, each strictly orthogonal (strength >= 2).
+    """
+    pp = [prime_power(s) for s in levels]
+    if any(x is None for x in pp) or len({p for p, _ in pp}) != 1:
+        return ()
+    p = pp[0][0]
+    groups = tuple(m for _, m in pp)
+    k = int(round(np.log(runs) / np.log(p)))
+    if p**k != runs:
+        return ()
+    out = []
+    for d in range(1, groups[easy] + 1):
+        frac = best_fraction(groups, p, k, seed=seed, easy=easy, setup_deficit=d)
+        if frac is None:
+            continue
+        codes = frac.codes()
+        t = strength(codes, levels)
+        n_set = _distinct_setups(codes, easy)
+        if t >= 2 and n_set < setups_now:
+            pattern = ", ".join(f"{x:g}" for x in gwlp(codes, levels)[1:])
+            out.append((f"{p ** d} {name} levels per set-up: {n_set} set-ups instead of "
+                        f"{setups_now}, strength {t}, GWLP ({pattern})", codes))
+    return tuple(out)
 
 
 def _nearest_divisor_levels(s: int, budget: int) -> list[int]:

@@ -249,6 +249,16 @@ def plan(
         rnd = randomise if randomise is not None else c.plan.randomise
         sheet = schedule(p, c.tank, randomise=rnd, seed=the_seed,
                          reference_runs=c.plan.reference_runs, prohaska=c.prohaska)
+    friendly = []
+    if sheet is not None:
+        from dataclasses import replace as dc_replace
+
+        for text, codes in p.tank_friendly:
+            alt = schedule(dc_replace(p, codes=codes), c.tank, randomise=bool(c.plan.randomise),
+                           seed=the_seed, reference_runs=c.plan.reference_runs,
+                           prohaska=c.prohaska)
+            friendly.append({"plan": text, "total_h": round(alt.total_h, 2), "days": alt.days,
+                             "saving_h": round(sheet.total_h - alt.total_h, 2)})
     if out is not None:
         if sheet is None:
             fail("the campaign has no [tank] section: a run sheet needs the tank's times",
@@ -257,11 +267,16 @@ def plan(
     if as_json:
         summary = plan_summary(p, sheet)
         summary["notes"] = notes
+        summary["tank_friendly_alternatives"] = friendly
         if out is not None:
             summary["out"] = str(out)
         emit_json(summary)
     else:
         print_plan(p, sheet)
+        for f in friendly:
+            console.print(f"tank-friendly alternative, more aberration for less tank time: "
+                          f"{f['plan']}: {f['total_h']:.1f} h over {f['days']} days, saving "
+                          f"{f['saving_h']:.1f} h")
         for n in notes:
             console.print(f"[yellow]note[/yellow]: {n}")
         if out is not None:

@@ -99,3 +99,23 @@ def test_claimed_properties_hold_by_counting(levels, budget, seed):
     np.testing.assert_allclose(d.gwlp, gwlp(p.codes, levels))
     if p.orthogonal:
         assert t >= 2
+
+
+def test_tank_friendly_alternative_for_the_default_campaign(default_plan, default_campaign):
+    """Two speeds per set-up: half the set-ups, still strength 3, one more word of length 4
+    (the only GWLP that structure allows over GF(2)), and a shorter run sheet."""
+    from dataclasses import replace
+
+    from carene.doe.planner import _distinct_setups
+    from carene.doe.schedule import schedule
+
+    assert _distinct_setups(default_plan.codes, 0) == 128
+    text, codes = default_plan.tank_friendly[0]
+    levels = default_plan.levels
+    assert _distinct_setups(codes, 0) == 64 and strength(codes, levels) == 3
+    np.testing.assert_allclose(gwlp(codes, levels), [1, 0, 0, 0, 2, 1])
+    assert "2 speed levels per set-up" in text
+    c = default_campaign
+    base = schedule(default_plan, c.tank, seed=1)
+    alt = schedule(replace(default_plan, codes=codes), c.tank, seed=1)
+    assert alt.total_h < base.total_h and alt.changes["attitude"] < base.changes["attitude"]
