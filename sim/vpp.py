@@ -48,37 +48,49 @@ class HullTable:
     box: dict
 
 
+_HULL_COLUMNS = ("drag_N", "side_force_N", "heel_moment_Nm", "yaw_moment_Nm")
+_AXES = ("speed_mps", "heel_deg", "leeway_deg", "rudder_deg")
+
+
+def _grid(speeds, heels, leeways, rudders):
+    """The tabulation axes (defaults where not given) and every grid point, flattened."""
+    defaults = (np.linspace(0.2, 6.0, 24), np.linspace(0.0, 35.0, 8),
+                np.linspace(-6.0, 12.0, 13), np.linspace(-15.0, 15.0, 11))
+    axes = [d if a is None else np.asarray(a, float)
+            for a, d in zip((speeds, heels, leeways, rudders), defaults)]
+    g = np.meshgrid(*axes, indexing="ij")
+    return axes, dict(zip(_AXES, (v.ravel() for v in g))), g[0].shape
+
+
+def _hull_table(name: str, values: dict, axes, shape, tested=None) -> HullTable:
+    """CasADi B-splines of the four hull columns over the grid, as one function."""
+    import casadi as ca
+
+    funcs = []
+    for col in _HULL_COLUMNS:
+        flat = np.asarray(values[col], float).reshape(shape).ravel(order="F")
+        # "smooth_linear": a cubic B-spline fitted to the linear interpolant, in a second
+        # where the exact B-spline fit of a 4-D table takes minutes.
+        funcs.append(ca.interpolant(f"{name}_{col}", "bspline", [a.tolist() for a in axes],
+                                    flat, {"algorithm": "smooth_linear"}))
+    x = ca.MX.sym("x", 4)
+    box = {k: (a[0], a[-1]) for k, a in zip(_AXES, axes)}
+    if tested is not None:
+        box["tested"] = tested
+    return HullTable(ca.Function("hull", [x], [ca.vertcat(*[fn(x) for fn in funcs])]), box)
+
+
 def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=None,
                    leeways=None, rudders=None) -> HullTable:
     """Tabulate a Delft hull (full scale) for the VPP."""
-    import casadi as ca
-
     sea = sea or water(15.0, "sea")
-    speeds = np.linspace(0.2, 6.0, 24) if speeds is None else np.asarray(speeds, float)
-    heels = np.linspace(0.0, 35.0, 8) if heels is None else np.asarray(heels, float)
-    leeways = np.linspace(-6.0, 12.0, 13) if leeways is None else np.asarray(leeways, float)
-    rudders = np.linspace(-15.0, 15.0, 11) if rudders is None else np.asarray(rudders, float)
-    g = np.meshgrid(speeds, heels, leeways, rudders, indexing="ij")
-    f = hull.forces(g[0].ravel(), g[1].ravel(), 0.0, g[2].ravel(), displacement_kg, sea,
-                    g[3].ravel())
-    axes = [speeds.tolist(), heels.tolist(), leeways.tolist(), rudders.tolist()]
-    shape = g[0].shape
-    funcs = []
-    for col in ("drag_N", "side_force_N", "heel_moment_Nm", "yaw_moment_Nm"):
-        values = f[col].to_numpy().reshape(shape).ravel(order="F")
-        # "smooth_linear": a cubic B-spline fitted to the linear interpolant, in a second
-        # where the exact B-spline fit of a 4-D table takes minutes.
-        funcs.append(ca.interpolant(f"hull_{col}", "bspline", axes, values,
-                                    {"algorithm": "smooth_linear"}))
-    x = ca.MX.sym("x", 4)
-    out = ca.vertcat(*[fn(x) for fn in funcs])
-    box = {"speed_mps": (speeds[0], speeds[-1]), "heel_deg": (heels[0], heels[-1]),
-           "leeway_deg": (leeways[0], leeways[-1]), "rudder_deg": (rudders[0], rudders[-1])}
-    return HullTable(ca.Function("hull", [x], [out]), box)
+    axes, pts, shape = _grid(speeds, heels, leeways, rudders)
+    f = hull.forces(pts["speed_mps"], pts["heel_deg"], 0.0, pts["leeway_deg"], displacement_kg,
+                    sea, pts["rudder_deg"])
+    return _hull_table("hull", {c: f[c].to_numpy() for c in _HULL_COLUMNS}, axes, shape)
 
 
-FITTED_RESPONSES = ("drag_N_ship", "side_force_N_ship", "heel_moment_Nm_ship",
-                    "yaw_moment_Nm_ship")
+FITTED_RESPONSES = tuple(c + "_ship" for c in _HULL_COLUMNS)
 
 
 def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None, heels=None,
@@ -90,39 +102,22 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     ``Delft(rudder) - Delft(0)``, added to the fitted forces (trim level). The box the hull was
     fitted on is returned with the table so that solutions outside it can be flagged.
     """
-    import casadi as ca
-
     missing = [r for r in FITTED_RESPONSES if r not in fitted.models]
     if missing:
         raise ValueError(f"the fitted hull lacks {', '.join(missing)} (fit them at ship scale)")
     sea = sea or water(15.0, "sea")
-    speeds = np.linspace(0.2, 6.0, 24) if speeds is None else np.asarray(speeds, float)
-    heels = np.linspace(0.0, 35.0, 8) if heels is None else np.asarray(heels, float)
-    leeways = np.linspace(-6.0, 12.0, 13) if leeways is None else np.asarray(leeways, float)
-    rudders = np.linspace(-15.0, 15.0, 11) if rudders is None else np.asarray(rudders, float)
-    g = np.meshgrid(speeds, heels, leeways, rudders, indexing="ij")
-    flat = {k: v.ravel() for k, v in zip(("speed_mps", "heel_deg", "leeway_deg", "rudder_deg"), g)}
-    points = {"speed_mps": flat["speed_mps"], "heel_deg": flat["heel_deg"], "trim_deg": 0.0 * flat["speed_mps"],
-              "leeway_deg": flat["leeway_deg"],
-              "displacement_kg": np.full(flat["speed_mps"].shape, displacement_kg)}
-    with_rudder = delft.forces(flat["speed_mps"], flat["heel_deg"], 0.0, flat["leeway_deg"],
-                               displacement_kg, sea, flat["rudder_deg"])
-    no_rudder = delft.forces(flat["speed_mps"], flat["heel_deg"], 0.0, flat["leeway_deg"],
+    axes, pts, shape = _grid(speeds, heels, leeways, rudders)
+    points = {"speed_mps": pts["speed_mps"], "heel_deg": pts["heel_deg"],
+              "trim_deg": np.zeros_like(pts["speed_mps"]), "leeway_deg": pts["leeway_deg"],
+              "displacement_kg": np.full(pts["speed_mps"].shape, displacement_kg)}
+    with_rudder = delft.forces(pts["speed_mps"], pts["heel_deg"], 0.0, pts["leeway_deg"],
+                               displacement_kg, sea, pts["rudder_deg"])
+    no_rudder = delft.forces(pts["speed_mps"], pts["heel_deg"], 0.0, pts["leeway_deg"],
                              displacement_kg, sea, 0.0)
-    axes = [speeds.tolist(), heels.tolist(), leeways.tolist(), rudders.tolist()]
-    funcs = []
-    for resp, col in zip(FITTED_RESPONSES, ("drag_N", "side_force_N", "heel_moment_Nm",
-                                            "yaw_moment_Nm")):
-        values = fitted.models[resp].predict(points) + (with_rudder[col] - no_rudder[col]).to_numpy()
-        funcs.append(ca.interpolant(f"fitted_{col}", "bspline", axes,
-                                    values.reshape(g[0].shape).ravel(order="F"),
-                                    {"algorithm": "smooth_linear"}))
-    x = ca.MX.sym("x", 4)
-    out = ca.vertcat(*[fn(x) for fn in funcs])
-    box = {"speed_mps": (speeds[0], speeds[-1]), "heel_deg": (heels[0], heels[-1]),
-           "leeway_deg": (leeways[0], leeways[-1]), "rudder_deg": (rudders[0], rudders[-1])}
+    values = {c: fitted.models[r].predict(points) + (with_rudder[c] - no_rudder[c]).to_numpy()
+              for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
     tested = {f.name: (f.levels[0], f.levels[-1]) for f in fitted.models[FITTED_RESPONSES[0]].factors}
-    return HullTable(ca.Function("hull", [x], [out]), box | {"tested": tested})
+    return _hull_table("fitted", values, axes, shape, tested)
 
 
 class VPP:
