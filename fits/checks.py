@@ -26,7 +26,7 @@ import pandas as pd
 
 from carene.doe.properties import model_matrix
 
-__all__ = ["CheckReport", "check_runs"]
+__all__ = ["CheckReport", "check_runs", "robust_sigma"]
 
 _MAD = 1.4826
 
@@ -53,7 +53,8 @@ class CheckReport:
     drift: pd.DataFrame
 
 
-def _robust_sigma(r: np.ndarray) -> float:
+def robust_sigma(r: np.ndarray) -> float:
+    """Robust standard deviation (1.4826 x median absolute deviation) of the finite values."""
     r = r[np.isfinite(r)]
     if r.size == 0:
         return 0.0
@@ -71,7 +72,7 @@ def _robust_deleted_residuals(x: np.ndarray, y: np.ndarray, usable: np.ndarray,
         sw = np.sqrt(w)
         coef, *_ = np.linalg.lstsq(x * sw[:, None], y * sw, rcond=None)
         r = y - x @ coef
-        sigma = max(_robust_sigma(r[usable]), floor)
+        sigma = max(robust_sigma(r[usable]), floor)
         u = r / (4.685 * sigma)
         w_new = np.where(usable & (np.abs(u) < 1), (1 - u**2) ** 2, 0.0)
         if np.allclose(w_new, w, atol=1e-6):
@@ -82,7 +83,7 @@ def _robust_deleted_residuals(x: np.ndarray, y: np.ndarray, usable: np.ndarray,
     pinv = np.linalg.pinv(xw.T @ xw)
     h = np.einsum("ij,jk,ik->i", xw, pinv, xw)       # zero for runs of zero weight
     deleted = r / np.maximum(1.0 - h, 1e-3)
-    return deleted, max(_robust_sigma(deleted[usable & (w > 0)]), floor)
+    return deleted, max(robust_sigma(deleted[usable & (w > 0)]), floor)
 
 
 def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
@@ -110,7 +111,7 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
         if len(pos) < 3:
             continue
         r = logd[pos] - np.median(logd[pos])
-        sigma = max(_robust_sigma(r), floor_rel)
+        sigma = max(robust_sigma(r), floor_rel)
         bad = np.abs(r) > k_sigma * sigma
         flags[pos[bad]] = "drift"
     for (day, cfg), grp in frame[is_ref].groupby(["day", "config"]):

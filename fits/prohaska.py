@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import robust_sigma
+
 __all__ = ["ProhaskaResult", "prohaska", "prohaska_outliers"]
 
 
@@ -129,7 +131,7 @@ def prohaska_outliers(ct, cf, froude, exponent: float = 4.0, k_sigma: float = 5.
             coef, *_ = np.linalg.lstsq(a[others], y[others], rcond=None)
             resid[i] = y[i] - a[i] @ coef
         r = resid[keep]
-        sigma = max(1.4826 * np.median(np.abs(r - np.median(r))), floor_rel * np.median(y))
+        sigma = max(robust_sigma(r), floor_rel * np.median(y))
         new = keep & (np.abs(resid) > k_sigma * sigma)
         if not new.any():
             break
