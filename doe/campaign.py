@@ -45,6 +45,7 @@ class PlanSettings:
     seed: int = 0
     randomise: bool = False
     reference_runs: bool = True
+    order3_degree: int | None = None    # smooth order-3 tables (None: full tables)
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,8 @@ _VIRTUAL_KEYS = {"seed": int, "water_temp_C": float, "temp_day_sd_C": float,
 _NOISE_KEYS = {"drag_N": float, "side_force_N": float, "heel_moment_Nm": float,
                "pitch_moment_Nm": float, "yaw_moment_Nm": float, "sinkage_mm": float}
 _PROHASKA_KEYS = {"speeds_mps": list, "trim_deg": float, "displacement_kg": float}
-_PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "reference_runs": bool}
+_PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "reference_runs": bool,
+              "order3_degree": int}
 _TANK_KEYS = {"length_m": float, "carriage_acceleration_mps2": float,
               "measuring_length_m": float, "return_speed_mps": float, "settling_time_s": float,
               "speed_change_s": float, "attitude_change_s": float, "ballast_change_s": float,
@@ -276,6 +278,10 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
     if plan.get("order", 2) not in (1, 2, 3):
         raise InputError(f"plan.order must be 1, 2 or 3, got {plan['order']!r}", source,
                          loc.line("plan", "order"))
+    if plan.get("order3_degree", 1) < 1:
+        raise InputError(f"plan.order3_degree must be at least 1 (the degree of the smooth "
+                         f"order-3 tables), got {plan['order3_degree']!r}", source,
+                         loc.line("plan", "order3_degree"))
     settings = PlanSettings(**plan)
 
     tank = None

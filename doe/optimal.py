@@ -30,7 +30,7 @@ def _candidates(levels, rng) -> np.ndarray:
 
 
 def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
-              max_passes: int = 30) -> np.ndarray:
+              max_passes: int = 30, order3_degree: int | None = None) -> np.ndarray:
     """Level codes of an ``n_runs``-run D-optimal plan for the order-``order`` effects model.
 
     Raises
@@ -40,7 +40,7 @@ def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
     """
     rng = np.random.default_rng(seed)
     cand = _candidates(levels, rng)
-    f, _ = model_matrix(cand, levels, order)
+    f, _ = model_matrix(cand, levels, order, order3_degree)
     p = f.shape[1]
     if n_runs < p:
         raise ValueError(f"{n_runs} runs cannot estimate the {p} parameters of the order-{order} model")

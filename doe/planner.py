@@ -39,6 +39,7 @@ from .properties import (
     d_efficiency,
     gwlp,
     max_strength_bound,
+    model_matrix,
     n_parameters,
     strength,
 )
@@ -83,22 +84,32 @@ class Diagnostics:
     d_efficiency_main: float
     d_efficiency_order2: float
     aliases: tuple[AliasEntry, ...]
+    order3_degree: int | None = None
+    rank: int = 0
+
+    @property
+    def estimable(self) -> bool:
+        """The whole model of the asked order (smooth order-3 tables if asked) is estimable."""
+        return self.rank == self.parameters
 
 
-def diagnose(codes, levels, order: int) -> Diagnostics:
+def diagnose(codes, levels, order: int, order3_degree: int | None = None) -> Diagnostics:
     """Every diagnostic the planner prints, for any design (ours or someone else's)."""
     levels = tuple(levels)
     n = len(levels)
+    x, _ = model_matrix(np.unique(np.asarray(codes), axis=0), levels, order, order3_degree)
     return Diagnostics(
         runs=int(np.asarray(codes).shape[0]),
         balance=tuple(tuple(int(c) for c in b) for b in balance(codes, levels)),
         strength=strength(codes, levels),
         gwlp=tuple(float(x) for x in gwlp(codes, levels)),
         order=order,
-        parameters=n_parameters(levels, order),
+        parameters=n_parameters(levels, order, order3_degree),
         d_efficiency_main=d_efficiency(codes, levels, 1),
         d_efficiency_order2=d_efficiency(codes, levels, 2) if n >= 2 else float("nan"),
         aliases=tuple(alias_structure(codes, levels, order, max_order=min(3, n))),
+        order3_degree=order3_degree,
+        rank=int(np.linalg.matrix_rank(x)),
     )
 
 
@@ -282,12 +293,15 @@ def arrange_for_tank(codes: np.ndarray, levels: tuple[int, ...], easy: int = 0) 
 
 
 def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives: bool = True,
-              easy: int | None = 0) -> Plan:
+              easy: int | None = 0, order3_degree: int | None = None) -> Plan:
     """The best plan for ``factors`` within ``budget`` configurations.
 
     ``easy`` is the index of the factor that is cheap to change (the carriage speed): among
     equally good assignments of the design's columns, the one with the fewest set-ups of the
     other factors is kept (:func:`arrange_for_tank`). None keeps the design as found.
+    ``order3_degree`` asks for the smooth order-3 model (order-3 tables polynomial of that
+    degree along each factor, :func:`carene.doe.properties.term_contrasts`): fewer
+    parameters, and the plan's estimability is judged for that model.
 
     Raises
     ------
@@ -299,10 +313,14 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
     if order < 1 or order > 3:
         raise ValueError(f"order must be 1, 2 or 3, got {order}")
     order = min(order, len(factors))
-    p = n_parameters(levels, order)
+    if order < 3:
+        order3_degree = None
+    p = n_parameters(levels, order, order3_degree)
+    model = f"order-{order}" + (f" (order-3 tables of degree {order3_degree})"
+                                if order3_degree else "")
     if budget < p:
         raise BudgetError(f"a budget of {budget} runs is below the {p} parameters of the "
-                          f"order-{order} model; raise the budget to at least {p} or lower the order")
+                          f"{model} model; raise the budget to at least {p} or lower the order")
     full = prod(levels)
     reasons = []
     alts = []
@@ -336,9 +354,9 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
         codes, kind, descr, ortho = best.codes, best.kind, best.description, True
         considered = len(cands)
     else:
-        codes = d_optimal(levels, budget, order, seed=seed)
+        codes = d_optimal(levels, budget, order, seed=seed, order3_degree=order3_degree)
         kind, descr, ortho, considered = "D-optimal", (
-            f"D-optimal {budget}-run plan for the order-{order} model by Fedorov exchange "
+            f"D-optimal {budget}-run plan for the {model} model by Fedorov exchange "
             f"over {min(full, 20000)} candidates"), False, 0
         reasons.append(f"no orthogonal array of these levels fits {budget} runs: the plan is "
                        "D-optimal and NOT orthogonal (effects from least squares, not averages)")
@@ -353,18 +371,27 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
             friendly = _tank_friendly(levels, int(np.asarray(codes).shape[0]), easy, seed,
                                       _distinct_setups(np.asarray(codes), easy),
                                       factors[easy].name)
-    diag = diagnose(codes, levels, order)
-    missing = [a for a in diag.aliases if len(a.term) <= order and not a.estimable]
+    diag = diagnose(codes, levels, order, order3_degree)
+    # Full tables are judged term by term (alias structure); smooth order-3 tables by the
+    # rank of their model matrix.
+    full_order = 2 if order3_degree else order
+    missing = [a for a in diag.aliases if len(a.term) <= full_order and not a.estimable]
+    if order3_degree:
+        reasons.append(f"the {model} model has {p} parameters: "
+                       + ("every one is estimable here" if diag.estimable else
+                          f"only {diag.rank} combinations are estimable here"))
     if missing and ortho:
-        reasons.append(f"{len(missing)} terms of the order-{order} model share contrasts with "
-                       f"other terms (words of length {2 * order} or less): the order-{order} "
-                       "model is not fully estimable here; their averaged tables carry the "
-                       "aliases listed")
+        reasons.append(f"{len(missing)} terms of the order-{full_order} model share contrasts "
+                       f"with other terms (words of length {2 * full_order} or less): the "
+                       f"order-{full_order} model is not fully estimable here; their averaged "
+                       "tables carry the aliases listed")
+    if (missing or not diag.estimable) and ortho:
         if alternatives:
             try:
-                dopt = d_optimal(levels, budget, order, seed=seed)
-                alts.append(f"a D-optimal {budget}-run plan estimates the whole order-{order} "
-                            f"model (D-efficiency {d_efficiency(dopt, levels, order):.3f}) but is "
+                dopt = d_optimal(levels, budget, order, seed=seed, order3_degree=order3_degree)
+                eff = d_efficiency(dopt, levels, order, order3_degree)
+                alts.append(f"a D-optimal {budget}-run plan estimates the whole {model} "
+                            f"model (D-efficiency {eff:.3f}) but is "
                             f"not orthogonal: effects by least squares, not averages")
             except ValueError:
                 pass

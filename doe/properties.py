@@ -33,6 +33,8 @@ __all__ = [
     "gwlp",
     "krawtchouk",
     "contrasts",
+    "polynomial_contrasts",
+    "term_contrasts",
     "term_matrix",
     "model_terms",
     "model_matrix",
@@ -176,12 +178,49 @@ def contrasts(s: int) -> np.ndarray:
     return c / np.sqrt((c**2).mean(axis=0))
 
 
-def term_matrix(codes, levels, term) -> np.ndarray:
+def polynomial_contrasts(values, degree: int) -> np.ndarray:
+    """Orthogonal polynomial contrasts of degrees 1 .. ``degree`` on a factor's level values,
+    ``s x degree``, each column of mean square 1 (R's ``contr.poly``, scaled as
+    :func:`contrasts`).
+
+    With ``degree = s - 1`` they span the same sum-to-zero space as :func:`contrasts`; a lower
+    degree restricts a table to a smooth (polynomial) shape along that factor.
+    """
+    v = np.asarray(values, dtype=float)
+    s = len(v)
+    if not 1 <= degree <= s - 1:
+        raise ValueError(f"degree must be 1 to {s - 1} for {s} levels, got {degree}")
+    t = (v - v.mean()) / (np.ptp(v) or 1.0)
+    q, _ = np.linalg.qr(np.vander(t, degree + 1, increasing=True))
+    c = q[:, 1:] * np.sign(q[-1, 1:])     # rising with the level at the top
+    return c / np.sqrt((c**2).mean(axis=0))
+
+
+def term_contrasts(levels, term, order3_degree: int | None = None, values=None) -> list:
+    """The contrast matrix of each factor of ``term``.
+
+    Terms of order 1 and 2, and every term when ``order3_degree`` is None, take the full
+    sum-to-zero space (:func:`contrasts`); an order-3 term takes polynomial contrasts of
+    degree at most ``order3_degree`` along each factor (on ``values[i]``, the level values,
+    or on equally spaced levels), the smooth order-3 tables of the effects model.
+    """
+    out = []
+    for i in term:
+        s = levels[i]
+        if order3_degree is None or len(term) < 3 or order3_degree >= s - 1:
+            out.append(contrasts(s))
+        else:
+            out.append(polynomial_contrasts(np.arange(s) if values is None else values[i],
+                                            order3_degree))
+    return out
+
+
+def term_matrix(codes, levels, term, order3_degree: int | None = None, values=None) -> np.ndarray:
     """Contrast columns of one term (a tuple of factor indices): row-wise Kronecker product."""
     codes, levels = _as_codes(codes, levels)
     x = np.ones((codes.shape[0], 1))
-    for i in term:
-        ci = contrasts(levels[i])[codes[:, i]]
+    for i, c in zip(term, term_contrasts(levels, term, order3_degree, values)):
+        ci = c[codes[:, i]]
         x = (x[:, :, None] * ci[:, None, :]).reshape(codes.shape[0], -1)
     return x
 
@@ -191,30 +230,38 @@ def model_terms(n_factors: int, order: int) -> list[tuple[int, ...]]:
     return [t for o in range(1, order + 1) for t in combinations(range(n_factors), o)]
 
 
-def n_parameters(levels, order: int) -> int:
-    """Parameters of the effects model of ``order``: 1 + sum over terms of prod(s_i - 1)."""
+def _term_df(levels, term, order3_degree) -> int:
+    if order3_degree is None or len(term) < 3:
+        return prod(levels[i] - 1 for i in term)
+    return prod(min(levels[i] - 1, order3_degree) for i in term)
+
+
+def n_parameters(levels, order: int, order3_degree: int | None = None) -> int:
+    """Parameters of the effects model of ``order``: 1 + sum over terms of prod(s_i - 1)
+    (``min(s_i - 1, order3_degree)`` in the order-3 terms of the smooth model)."""
     levels = tuple(levels)
-    return 1 + sum(prod(levels[i] - 1 for i in t) for t in model_terms(len(levels), order))
+    return 1 + sum(_term_df(levels, t, order3_degree) for t in model_terms(len(levels), order))
 
 
-def model_matrix(codes, levels, order: int) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+def model_matrix(codes, levels, order: int, order3_degree: int | None = None,
+                 values=None) -> tuple[np.ndarray, list[tuple[int, ...]]]:
     """Model matrix (intercept, then every term up to ``order``) and the term of each column."""
     codes, levels = _as_codes(codes, levels)
     blocks = [np.ones((codes.shape[0], 1))]
     owner: list[tuple[int, ...]] = [()]
     for t in model_terms(len(levels), order):
-        x = term_matrix(codes, levels, t)
+        x = term_matrix(codes, levels, t, order3_degree, values)
         blocks.append(x)
         owner.extend([t] * x.shape[1])
     return np.hstack(blocks), owner
 
 
-def d_efficiency(codes, levels, order: int) -> float:
+def d_efficiency(codes, levels, order: int, order3_degree: int | None = None) -> float:
     """D-efficiency of the order-``order`` model relative to the full factorial (0 to 1).
 
     Zero when the model cannot be estimated (singular information matrix).
     """
-    x, _ = model_matrix(codes, levels, order)
+    x, _ = model_matrix(codes, levels, order, order3_degree)
     n, p = x.shape
     if n < p:
         return 0.0

@@ -25,7 +25,8 @@ __all__ = ["bootstrap_fits"]
 
 
 def bootstrap_fits(factors, x, responses: dict, n: int = 20, seed: int = 0) -> list:
-    """``n`` replicas of the fits of ``responses`` (name -> (y, order, symmetry)) on ``x``.
+    """``n`` replicas of the fits of ``responses`` (name -> (y, order, symmetry[, order3
+    degree])) on ``x``.
 
     Parameters
     ----------
@@ -33,21 +34,23 @@ def bootstrap_fits(factors, x, responses: dict, n: int = 20, seed: int = 0) -> l
         At the fitting scale.
     x : array_like, shape (n_runs, n_factors)
     responses : dict
-        ``{name: (y, order, symmetry)}``.
+        ``{name: (y, order, symmetry)}`` or ``{name: (y, order, symmetry, order3_degree)}``.
     """
     x = np.asarray(x, float)
     rng = np.random.default_rng(seed)
     base = {}
-    for name, (y, order, sym) in responses.items():
+    for name, spec in responses.items():
+        y, order, sym, degree = (*spec, None)[:4]
         y = np.asarray(y, float)
-        fit = fit_effects(factors, x, y, order, sym, "auto", name)
+        fit = fit_effects(factors, x, y, order, sym, "auto", name, degree)
         dof = max(len(y) - fit.rank, 1)
-        base[name] = (y - fit.residuals, fit.residuals * np.sqrt(len(y) / dof), order, sym)
+        base[name] = (y - fit.residuals, fit.residuals * np.sqrt(len(y) / dof), order, sym,
+                      degree)
     replicas = []
     for _ in range(n):
         replica = {}
-        for name, (fitted, resid, order, sym) in base.items():
+        for name, (fitted, resid, order, sym, degree) in base.items():
             y_star = fitted + rng.choice(resid, size=len(resid), replace=True)
-            replica[name] = fit_effects(factors, x, y_star, order, sym, "auto", name)
+            replica[name] = fit_effects(factors, x, y_star, order, sym, "auto", name, degree)
         replicas.append(replica)
     return replicas

@@ -31,7 +31,7 @@ from math import prod
 import numpy as np
 
 from carene.doe.factors import Factor
-from carene.doe.properties import contrasts, is_uniform, n_parameters
+from carene.doe.properties import is_uniform, n_parameters, term_contrasts, term_matrix
 
 __all__ = ["EffectsFit", "fit_effects", "symmetry_of", "ODD_RESPONSES", "EVEN_RESPONSES",
            "HEEL", "LEEWAY"]
@@ -79,6 +79,8 @@ class EffectsFit:
     n_runs, n_parameters, rank : int
     fitted, residuals, observed : numpy.ndarray
         At the runs the model was fitted on (original quarter, not the mirror).
+    order3_degree : int or None
+        Polynomial degree of the smooth order-3 tables along each factor (None: full tables).
     """
 
     factors: tuple
@@ -98,6 +100,7 @@ class EffectsFit:
     _fit_codes: np.ndarray | None = field(default=None, repr=False)
     tested_rank: int = 0
     tested_configurations: int = 0
+    order3_degree: int | None = None
 
     @property
     def saturated(self) -> bool:
@@ -234,7 +237,9 @@ class EffectsFit:
         return {self.term_name(t): v / total for t, v in contrib.items()}
 
     def summary(self) -> str:
-        lines = [f"effects model of {self.response}: order {self.order}, {self.method}, "
+        smooth = (f", order-3 tables of degree {self.order3_degree}"
+                  if self.order3_degree else "")
+        lines = [f"effects model of {self.response}: order {self.order}{smooth}, {self.method}, "
                  f"symmetry {self.symmetry}",
                  f"runs {self.n_runs}, parameters {self.n_parameters}, rank {self.rank}"]
         if self.aliased:
@@ -272,30 +277,32 @@ def _symmetrise(tables: dict, mean: float, factors, pair, symmetry):
     return out, (0.0 if symmetry == "odd" else mean)
 
 
-def _design(codes, levels, order):
-    """Model matrix on orthonormal contrasts and the column blocks of each term."""
+def _design(codes, levels, order, smooth=None):
+    """Model matrix on orthonormal contrasts and the column blocks of each term.
+
+    ``smooth`` is ``(order3_degree, level values)`` for the smooth order-3 tables, or None.
+    """
+    degree, values = smooth or (None, None)
     n_runs = codes.shape[0]
     blocks = [np.ones((n_runs, 1))]
     spans = {}
     start = 1
     for t in _terms(len(levels), order):
-        x = np.ones((n_runs, 1))
-        for i in t:
-            ci = contrasts(levels[i])[codes[:, i]]
-            x = (x[:, :, None] * ci[:, None, :]).reshape(n_runs, -1)
+        x = term_matrix(codes, levels, t, degree, values)
         blocks.append(x)
         spans[t] = (start, start + x.shape[1])
         start += x.shape[1]
     return np.hstack(blocks), spans
 
 
-def _tables_from_coef(coef, spans, levels):
+def _tables_from_coef(coef, spans, levels, smooth=None):
+    degree, values = smooth or (None, None)
     tables = {}
     for t, (a, b) in spans.items():
-        beta = coef[a:b].reshape([levels[i] - 1 for i in t])
-        table = beta
-        for k, i in enumerate(t):
-            table = np.tensordot(contrasts(levels[i]), table, axes=([1], [k]))
+        bases = term_contrasts(levels, t, degree, values)
+        table = coef[a:b].reshape([c.shape[1] for c in bases])
+        for k, c in enumerate(bases):
+            table = np.tensordot(c, table, axes=([1], [k]))
             table = np.moveaxis(table, 0, k)
         tables[t] = table
     return tables
@@ -305,14 +312,14 @@ def _tables_from_coef(coef, spans, levels):
 _MAX_QUARTER_GRID = 200_000
 
 
-def _weighted_lstsq(codes, y, levels, order):
+def _weighted_lstsq(codes, y, levels, order, smooth=None):
     """Least squares over distinct configurations weighted by their counts: the same
     solution as over every run (repeated rows), at the cost of one pass over the data;
     minimum norm where the design is rank-deficient. Returns coefficients, spans, rank."""
     uniq, inv, counts = np.unique(codes, axis=0, return_inverse=True, return_counts=True)
     inv = inv.ravel()
     ybar = np.bincount(inv, weights=y) / counts
-    xu, spans = _design(uniq, levels, order)
+    xu, spans = _design(uniq, levels, order, smooth)
     sw = np.sqrt(counts)
     coef, _, rank, _ = np.linalg.lstsq(xu * sw[:, None], ybar * sw, rcond=None)
     return coef, spans, int(rank)
@@ -344,7 +351,7 @@ def _balanced(codes, levels, order) -> bool:
 
 
 def fit_effects(factors, x, y, order: int, symmetry: str = "none", method: str = "auto",
-                response: str = "response") -> EffectsFit:
+                response: str = "response", order3_degree: int | None = None) -> EffectsFit:
     """Fit the effects model of ``order`` to runs ``x`` (factor values, rows) and ``y``.
 
     Parameters
@@ -360,6 +367,13 @@ def fit_effects(factors, x, y, order: int, symmetry: str = "none", method: str =
     method : {"auto", "averages", "least squares"}
         ``auto`` takes averages on balanced data, least squares otherwise. ``averages`` on
         unbalanced data is refused (it would not be what it says).
+    order3_degree : int, optional
+        Smooth order-3 tables: each order-3 table is a polynomial of at most this degree
+        along each of its factors (orthogonal polynomial contrasts on the level values),
+        still a table over the levels, interpolated linearly. Degree 2 on 4-level factors
+        takes 8 parameters per table instead of 27, which is what lets a 256-run plan
+        estimate an order-3 model of five factors (136 parameters instead of 242). None: full
+        tables. Fitted by least squares.
     """
     factors = tuple(factors)
     x = np.asarray(x, dtype=float)
@@ -367,10 +381,21 @@ def fit_effects(factors, x, y, order: int, symmetry: str = "none", method: str =
     if order not in (1, 2, 3):
         raise ValueError(f"order must be 1, 2 or 3, got {order}")
     order = min(order, len(factors))
+    q_levels = [f.n_levels for f in factors]
+    if order3_degree is not None:
+        if order3_degree < 1:
+            raise ValueError(f"order3_degree must be at least 1, got {order3_degree}")
+        limits = order >= 3 and any(order3_degree < s - 1 for s in q_levels)
+        order3_degree = order3_degree if limits else None
+    smooth_q = (order3_degree, [f.levels for f in factors]) if order3_degree else None
     fac, xa, ya, pair = _mirror(factors, x, y, symmetry)
     levels = [f.n_levels for f in fac]
+    smooth_m = (order3_degree, [f.levels for f in fac]) if order3_degree else None
     codes = _codes(fac, xa)
-    balanced = _balanced(codes, levels, order)
+    if method == "averages" and order3_degree:
+        raise ValueError("averages give full tables; the smooth order-3 model "
+                         "(order3_degree) is fitted by least squares")
+    balanced = not order3_degree and _balanced(codes, levels, order)
     if method == "auto":
         method = "averages" if balanced else "least squares"
     if method == "averages" and not balanced:
@@ -392,33 +417,35 @@ def fit_effects(factors, x, y, order: int, symmetry: str = "none", method: str =
             # (Mirroring the runs themselves lets the minimum norm of the untested quadrants
             # move the quarter's aliased split: it doubled the error at untested
             # configurations of the default 128-run plan.)
-            q_levels_ = [f.n_levels for f in factors]
-            coef_q, spans_q, rank = _weighted_lstsq(_codes(factors, x), y, q_levels_, order)
-            g_codes = np.indices(q_levels_).reshape(len(factors), -1).T
+            # The smooth order-3 restriction belongs to the quarter's fit; the symmetric model
+            # through its values takes full tables, which hold it exactly.
+            coef_q, spans_q, rank = _weighted_lstsq(_codes(factors, x), y, q_levels, order,
+                                                    smooth_q)
+            g_codes = np.indices(q_levels).reshape(len(factors), -1).T
             g_x = np.column_stack([np.asarray(f.levels)[g_codes[:, i]]
                                    for i, f in enumerate(factors)])
-            g_y = _design(g_codes, q_levels_, order)[0] @ coef_q
+            g_y = _design(g_codes, q_levels, order, smooth_q)[0] @ coef_q
             _, gxa, gya, _ = _mirror(factors, g_x, g_y, symmetry)
             coef, spans, _ = _weighted_lstsq(_codes(fac, gxa), gya, levels, order)
+            smooth_m = None
         else:
-            coef, spans, rank = _weighted_lstsq(codes, ya, levels, order)
+            coef, spans, rank = _weighted_lstsq(codes, ya, levels, order, smooth_m)
         mean = float(coef[0])
-        tables = _tables_from_coef(coef, spans, levels)
+        tables = _tables_from_coef(coef, spans, levels, smooth_m)
         aliased = []
     # What the plan cannot estimate is judged on the runs as tested (the quarter), whatever
     # the mirror adds: in the untested quadrants (heel and leeway of opposite signs) the
     # symmetric extension is the minimum-norm one.
-    q_levels = [f.n_levels for f in factors]
     q_codes = _codes(factors, x)
-    q_x, q_spans = _design(np.unique(q_codes, axis=0), q_levels, order)
+    q_x, q_spans = _design(np.unique(q_codes, axis=0), q_levels, order, smooth_q)
     q_rank = int(np.linalg.matrix_rank(q_x))
     if method != "averages" and q_rank < q_x.shape[1]:
         aliased = _aliased_terms(q_x, q_spans, factors)
     if pair:
         tables, mean = _symmetrise(tables, mean, fac, pair, symmetry)
     model = EffectsFit(fac, response, order, symmetry if pair else "none", mean, tables,
-                       method, aliased, int(len(y)), n_parameters([f.n_levels for f in factors], order),
-                       int(rank), y, np.zeros_like(y))
+                       method, aliased, int(len(y)), n_parameters(q_levels, order, order3_degree),
+                       int(rank), y, np.zeros_like(y), order3_degree=order3_degree)
     model.tested_rank = q_rank
     model.tested_configurations = len(np.unique(q_codes, axis=0))
     model._fit_codes = _codes(fac, x)

@@ -79,8 +79,9 @@ def _folds(groups: np.ndarray, k: int, seed: int) -> np.ndarray:
 
 def error_table(factors, x, y, order: int, symmetry: str, groups=None, folds: int = 10,
                 seed: int = 0, precision: float | None = None, response: str = "response",
-                method: str = "auto") -> ErrorTable:
-    """The paper's error table for orders 1..``order``, in sample and cross-validated."""
+                method: str = "auto", order3_degree: int | None = None) -> ErrorTable:
+    """The paper's error table for orders 1..``order``, in sample and cross-validated
+    (``order3_degree``: the smooth order-3 tables of :func:`fit_effects`)."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     groups = np.arange(len(y)) if groups is None else np.asarray(groups)
     # Relative to the response where it keeps one sign; relative to its range where it passes
@@ -90,13 +91,15 @@ def error_table(factors, x, y, order: int, symmetry: str, groups=None, folds: in
     fold = _folds(groups, min(folds, len(np.unique(groups))), seed)
     ins, cvs, sat = {}, {}, []
     for o in range(1, order + 1):
-        m = fit_effects(factors, x, y, o, symmetry, method if o == order else "auto")
+        m = fit_effects(factors, x, y, o, symmetry, method if o == order else "auto",
+                        order3_degree=order3_degree)
         ins[o] = _stats(y, m.fitted, norm, rng)
         sat.append(m.saturated)
         pred = np.empty_like(y)
         for f in np.unique(fold):
             test = fold == f
-            mf = fit_effects(factors, x[~test], y[~test], o, symmetry, "auto")
+            mf = fit_effects(factors, x[~test], y[~test], o, symmetry, "auto",
+                             order3_degree=order3_degree)
             pred[test] = mf.predict(x[test])
         cvs[o] = _stats(y, pred, norm, rng)
     label = {1: "main effects", 2: "+ order 2", 3: "+ order 3"}
@@ -153,6 +156,7 @@ class FittedHull:
                 "unit": self.units.get(name, ""), "symmetry": m.symmetry, "order": m.order,
                 "method": m.method, "mean": m.mean, "n_runs": m.n_runs,
                 "n_parameters": m.n_parameters, "rank": m.rank, "aliased": list(m.aliased),
+                "order3_degree": m.order3_degree,
                 "factors": [_factor_json(f) for f in m.factors],
                 "tables": [{"term": [m.factors[i].name for i in t], "values": tab.tolist()}
                            for t, tab in m.tables.items()],
@@ -182,7 +186,8 @@ class FittedHull:
                     for t in r["tables"]}
             models[name] = EffectsFit(factors, name, r["order"], r["symmetry"], float(r["mean"]),
                                       tabs, r["method"], list(r["aliased"]), r["n_runs"],
-                                      r["n_parameters"], r["rank"], np.zeros(0), np.zeros(0))
+                                      r["n_parameters"], r["rank"], np.zeros(0), np.zeros(0),
+                                      order3_degree=r.get("order3_degree"))
             units[name] = r.get("unit", "")
             if "error_table" in r:
                 tables[name] = r["error_table"]

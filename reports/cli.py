@@ -142,7 +142,9 @@ def plan_summary(plan, sheet=None) -> dict:
             "strength": d.strength,
             "gwlp": list(d.gwlp),
             "order": d.order,
+            "order3_degree": d.order3_degree,
             "parameters": d.parameters,
+            "rank": d.rank,
             "d_efficiency_main_effects": d.d_efficiency_main,
             "d_efficiency_order2": d.d_efficiency_order2,
             "terms": [
@@ -172,9 +174,10 @@ def print_plan(plan, sheet=None) -> None:
     console.print(f"[bold]{label}[/bold]: {plan.description}")
     console.print(f"configurations: {d.runs}   strength: {d.strength}   "
                   f"GWLP (A1..): {', '.join(f'{x:g}' for x in d.gwlp[1:])}")
+    smooth = f", order-3 tables of degree {d.order3_degree}" if d.order3_degree else ""
     console.print(f"D-efficiency vs full factorial: main effects {d.d_efficiency_main:.3f}, "
                   f"order 2 {d.d_efficiency_order2:.3f}   "
-                  f"(order-{d.order} model: {d.parameters} parameters)")
+                  f"(order-{d.order} model{smooth}: {d.parameters} parameters, rank {d.rank})")
     bal = "; ".join(f"{names[i]} {'/'.join(map(str, b))}" for i, b in enumerate(d.balance))
     console.print(f"balance (runs per level): {bal}")
     console.print("[bold]why this plan[/bold]")
@@ -211,6 +214,15 @@ def print_plan(plan, sheet=None) -> None:
                       f"({sheet.random_total_h:.1f} h)")
 
 
+def _order3_degree(option, campaign):
+    """The smooth order-3 degree: the option (0 for full tables), else the campaign's."""
+    if option is None:
+        return campaign.plan.order3_degree
+    if option < 0:
+        fail(f"--order3-degree must be 0 (full tables) or a positive degree, got {option}")
+    return option or None
+
+
 @app.command()
 def plan(
     campaign: Path = typer.Argument(..., help="Campaign file (TOML)."),
@@ -221,6 +233,9 @@ def plan(
                                         "plan must estimate: 1, 2 or 3 (default: plan.order)."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the search and of any "
                                        "randomisation (default: plan.seed)."),
+    order3_degree: Optional[int] = typer.Option(None, "--order3-degree", help="Smooth "
+                                                "order-3 tables of this polynomial degree "
+                                                "(default: plan.order3_degree; 0: full tables)."),
     randomise: Optional[bool] = typer.Option(None, "--randomise/--no-randomise",
                                              help="Shuffle within ballast and attitude blocks."),
     force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
@@ -240,8 +255,9 @@ def plan(
         fail(f"--runs must be positive, got {budget}")
     if the_order not in (1, 2, 3):
         fail(f"--order must be 1, 2 or 3, got {the_order}")
+    degree = _order3_degree(order3_degree, c)
     try:
-        p = make_plan(c.factors, budget, the_order, the_seed)
+        p = make_plan(c.factors, budget, the_order, the_seed, order3_degree=degree)
     except BudgetError as e:
         row = None if runs is not None else line_of(c, "plan", "runs")
         fail(str(e), str(campaign), row)
@@ -539,6 +555,9 @@ def fit(
     folds: int = typer.Option(10, "--folds", help="Cross-validation folds (over configurations)."),
     aliased: bool = typer.Option(False, "--aliased", help="Fit even with fewer runs than "
                                  "parameters (the aliased contrasts are listed)."),
+    order3_degree: Optional[int] = typer.Option(None, "--order3-degree", help="Smooth "
+                                                "order-3 tables of this polynomial degree "
+                                                "(default: plan.order3_degree; 0: full tables)."),
     keep_flagged: bool = typer.Option(False, "--keep-flagged", help="Fit the flagged runs too."),
     store: str = typer.Option("best", "--store", help="Which model each response keeps in the "
                               "file: 'best' (the order that cross-validates best) or 'asked'."),
@@ -599,7 +618,8 @@ def fit(
             fail(f"factor {f.name} takes one level in the data ({f.levels[codes[0, i]]:g}): it "
                  "cannot have an effect; leave it out with --factors", str(fullscale_csv))
     n_conf = len({tuple(r) for r in codes})
-    p = n_parameters([f.n_levels for f in factors], order)
+    degree = _order3_degree(order3_degree, c)
+    p = n_parameters([f.n_levels for f in factors], order, degree if order >= 3 else None)
     # Whether the runs as made form an orthogonal plan of the order's strength (flagged runs
     # set aside afterwards do not change what was planned).
     try:
@@ -629,12 +649,14 @@ def fit(
         prec = noise.get(base)
         if prec is not None and scale_ == "ship":
             prec *= lam ** (4 if base.endswith("Nm") else (1 if base == "sinkage_mm" else 3))
-        et = error_table(factors, x, y, order, sym, groups, folds, seed, prec, col)
+        et = error_table(factors, x, y, order, sym, groups, folds, seed, prec, col,
+                         order3_degree=degree)
         kept = et.best_order if store == "best" else order
-        m = fit_effects(factors, x, y, kept, sym, "auto", col)
+        m = fit_effects(factors, x, y, kept, sym, "auto", col, order3_degree=degree)
         models[col], tables[col] = m, et
         bar.advance(task)
-        summary["responses"][col] = {"stored_order": kept, "symmetry": m.symmetry,
+        summary["responses"][col] = {"stored_order": kept, "order3_degree": m.order3_degree,
+                                     "symmetry": m.symmetry,
                                      "method": m.method, "rank": m.rank,
                                      "parameters": m.n_parameters, "aliased": m.aliased,
                                      "error_table": et.to_dict(),
@@ -647,12 +669,14 @@ def fit(
                       tables, carene.__version__)
     write_atomic(out, hull.dumps(), force)
     summary.update({"out": str(out), "runs": int(len(data)), "configurations": n_conf,
-                    "order": order, "scale": scale_})
+                    "order": order, "order3_degree": degree, "parameters": p, "scale": scale_})
     if as_json:
         emit_json(summary)
         return
+    smooth = (f" (order-3 tables of degree {degree}: {p} parameters)"
+              if degree and order >= 3 else "")
     console.print(f"fitted {len(cols)} responses on {len(data)} runs ({n_conf} configurations), "
-                  f"order {order}, {scale_} scale")
+                  f"order {order}{smooth}, {scale_} scale")
     for col in cols:
         m = models[col]
         _print_error_table(tables[col], hull.units.get(col, ""))
@@ -884,8 +908,8 @@ def sweep(
         missing = [r for r in wanted if r not in data.columns]
         if missing:
             fail(f"missing response column {missing[0]!r}", str(fullscale_csv))
-        resp = {r: (pd_numeric(data[r]), fitted.models[r].order, fitted.models[r].symmetry)
-                for r in wanted}
+        resp = {r: (pd_numeric(data[r]), fitted.models[r].order, fitted.models[r].symmetry,
+                    fitted.models[r].order3_degree) for r in wanted}
         replicas = bootstrap_fits(quarter, x, resp, bootstrap, seed)
         for label, boat in boat_objs:
             jobs.append(PolarJob(f"{label} | {name}", boat, tws_kn, twa_deg, fitted.models,

@@ -102,7 +102,8 @@ def build_report(folder) -> tuple[str, dict]:
     # --- plan
     section("Plan")
     c = campaign
-    plan = make_plan(c.factors, c.plan.runs, c.plan.order, c.plan.seed)
+    plan = make_plan(c.factors, c.plan.runs, c.plan.order, c.plan.seed,
+                     order3_degree=c.plan.order3_degree)
     d = plan.diagnostics
     parts.append(f"<p><b>{html.escape(plan.kind)}</b>{'' if plan.orthogonal else ' (NOT orthogonal)'}: "
                  f"{html.escape(plan.description)}</p><ul>"
@@ -115,7 +116,10 @@ def build_report(folder) -> tuple[str, dict]:
         "GWLP (A1..)": ", ".join(f"{x:g}" for x in d.gwlp[1:]),
         "D-efficiency, main effects": f"{d.d_efficiency_main:.3f}",
         "D-efficiency, order 2": f"{d.d_efficiency_order2:.3f}",
-        f"parameters of the order-{d.order} model": d.parameters}})
+        f"parameters of the order-{d.order} model"
+        + (f" (order-3 tables of degree {d.order3_degree})" if d.order3_degree else ""):
+            d.parameters,
+        "rank of its model matrix": d.rank}})
     parts.append(_table(diag))
     names = [f.name for f in plan.factors]
     alias = pd.DataFrame([{
@@ -186,7 +190,8 @@ def build_report(folder) -> tuple[str, dict]:
                 x = _factor_values(model, data, c)
                 y = data[resp].to_numpy(float)
                 refit = {o: fit_effects(model.factors if model.symmetry == "none" else
-                                        _quarter(model, c), x, y, o, model.symmetry)
+                                        _quarter(model, c), x, y, o, model.symmetry,
+                                        order3_degree=model.order3_degree)
                          for o in range(1, model.order + 1)}
                 denom = np.abs(y) if et is None or et["normalisation"] == "relative" else np.ptp(y)
                 parts.append(_img(F.residual_histograms({o: m.residuals / denom for o, m in refit.items()},

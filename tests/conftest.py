@@ -20,7 +20,8 @@ def default_plan(default_campaign):
     from carene.doe.planner import make_plan
 
     c = default_campaign
-    return make_plan(c.factors, c.plan.runs, c.plan.order, c.plan.seed)
+    return make_plan(c.factors, c.plan.runs, c.plan.order, c.plan.seed,
+                     order3_degree=c.plan.order3_degree)
 
 
 @pytest.fixture
