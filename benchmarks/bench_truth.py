@@ -1,22 +1,26 @@
 """How close a fitted effects model comes to the truth it was measured from.
 
-The virtual tank's hull is known, so the fitted model can be compared with it at points the
-fit never saw. For two plans of the default campaign's factors (4 speeds, heels, trims,
-leeways; 2 displacements):
+The virtual tank's hull is known, so the whole chain can be judged where no test was made.
+For each plan, and several seeds of the tank's faults (noise, drift, day-to-day water
+temperature, gross errors), the chain runs as ``make demo`` runs it: plan -> run sheet (with
+reference and Prohaska runs) -> virtual tank -> reduction (checks, Prohaska, ITTC scaling) ->
+fit of the full-scale drag coefficient CT on the unflagged runs. The fitted model is then
+compared with the true CT at the level combinations the plan did not test, scaled with the
+reduction's own form factor (so that the fit, not the form factor, is judged); next to it, the
+tank's own error: the measured CT against the truth at the configurations it tested.
 
-- the default 128-run strength-3 fraction: fitted on its runs (noisy, flagged runs out),
-  judged on the 384 level combinations it did not test;
-- the 512-run full factorial: fitted on 90 % of its configurations, judged on the held-out
-  10 % (ten folds, every configuration held out once).
+Plans:
 
-The response is the drag coefficient CT (at model scale, the paper's Cx); the error is
-relative to the true drag at that point, next to the tank's noise (0.5 % + 0.01 N).
+- the default campaign's: 256 configurations, order 3 with smooth (quadratic) order-3 tables;
+- the paper's budget: 128 configurations planned for order 2 (the order-3 model cannot be
+  estimated there: 242 or 136 parameters for 128 configurations).
 
-Run: python benchmarks/bench_truth.py
+Run: python benchmarks/bench_truth.py [--seeds N]
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -26,62 +30,80 @@ from carene.doe.campaign import read_campaign
 from carene.doe.planner import make_plan
 from carene.doe.schedule import schedule
 from carene.fits.effects import fit_effects
-from carene.fits.water import water
+from carene.fits.reduction import reduce_measurements
+from carene.fits.scaling import ScaleSettings, to_full_scale
 from carene.sim.delft import DelftHull
-from carene.sim.tank import TankFaults, tow_run_sheet
+from carene.sim.tank import TankFaults, tow_run_sheet, truth_on_grid
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def ct_of(frame):
-    rho = water(15.0).rho
-    return frame["drag_N"] / (0.5 * rho * frame["speed_mps"] ** 2 * frame["wetted_area_m2"])
+def chain(c, plan, seed: int, order: int, degree):
+    """Held-out and tank errors (relative, per configuration) of one campaign run."""
+    hull = DelftHull.from_particulars(c.model)
+    sheet = schedule(plan, c.tank, seed=seed, reference_runs=c.plan.reference_runs,
+                     prohaska=c.prohaska).table
+    measured, _ = tow_run_sheet(sheet, hull, TankFaults.from_campaign(c.virtual_tank, seed))
+    settings = ScaleSettings(c.model.scale, c.model.lwl_m, c.model.wetted_area_m2,
+                             model_water=c.tank.water)
+    red = reduce_measurements(measured, settings, c.factors,
+                              prohaska_trim_deg=c.prohaska.trim_deg,
+                              prohaska_displacement_kg=c.prohaska.displacement_kg)
+    k = float(red.table["form_factor"].iloc[0])
+    t = red.table
+    use = (t["flag"] == "") & ~t["change"].astype(str).str.startswith("prohaska")
+    cols = [f.column for f in c.factors]
+    x = t.loc[use, cols].to_numpy(float)
+    model = fit_effects(c.factors, x, t.loc[use, "ct_ship"].to_numpy(), order, "even",
+                        order3_degree=degree)
+
+    truth = truth_on_grid(hull, c.factors, 15.0, c.tank.water)
+    grid = truth[cols].to_numpy(float)
+    ct_true = to_full_scale(truth, settings, k)["ct_ship"].to_numpy()
+    key = {tuple(r): i for i, r in enumerate(grid)}
+    planned = {tuple(r) for r in t.loc[~t["change"].astype(str).str.startswith("prohaska"),
+                                       cols].to_numpy(float)}
+    held = np.array([tuple(r) not in planned for r in grid])
+    model_err = model.predict(grid[held]) / ct_true[held] - 1
+    # The tank's own error: each tested configuration's mean measured CT against the truth.
+    meas = t[use].groupby(cols)["ct_ship"].mean()
+    idx = np.array([key[tuple(r)] for r in meas.index.to_frame().to_numpy(float)])
+    tank_err = meas.to_numpy() / ct_true[idx] - 1
+    return model, model_err, tank_err
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=10)
+    args = ap.parse_args()
     c = read_campaign(ROOT / "data" / "campaign.toml")
-    hull = DelftHull.from_particulars(c.model)
-    cols = [f.column for f in c.factors]
-    grid = np.stack(np.meshgrid(*[f.levels for f in c.factors], indexing="ij"), -1).reshape(-1, 5)
-    truth = hull.forces(*grid.T, water(15.0))
-    q = 0.5 * water(15.0).rho * grid[:, 0] ** 2 * truth["wetted_area_m2"].to_numpy()
-    faults = TankFaults.from_campaign({**c.virtual_tank, "bad_run_probability": 0.0}, 1)
-    faults_perfect = TankFaults.perfect()
+    plans = [(f"default: {c.plan.runs} runs", c.plan.runs, c.plan.order, c.plan.order3_degree),
+             ("paper's budget: 128 runs", 128, 2, None)]
     rows = []
-    for label, budget in (("128-run fraction (default)", 128), ("512-run full factorial", 512)):
-        plan = make_plan(c.factors, budget, 2, c.plan.seed, alternatives=False)
-        sheet = schedule(plan, c.tank, seed=1, reference_runs=False).table
-        for noise, f in (("noisy", faults), ("perfect", faults_perfect)):
-            m, _ = tow_run_sheet(sheet, hull, f)
-            x = m[cols].to_numpy(float)
-            y = ct_of(m).to_numpy()
-            tested = {tuple(r) for r in x}
-            for order in (1, 2, 3):
-                if budget == 128:
-                    held = np.array([tuple(r) not in tested for r in grid])
-                    model = fit_effects(c.factors, x, y, order, "even")
-                    pred = model.predict(grid[held]) * q[held]
-                    rel = pred / truth["drag_N"].to_numpy()[held] - 1
-                else:
-                    rng = np.random.default_rng(0)
-                    fold = rng.permutation(len(grid)) % 10
-                    rel = np.empty(len(grid))
-                    key = {tuple(r): i for i, r in enumerate(grid)}
-                    gi = np.array([key[tuple(r)] for r in x])
-                    for k in range(10):
-                        train = fold[gi] != k
-                        model = fit_effects(c.factors, x[train], y[train], order, "even")
-                        test = fold == k
-                        rel[test] = model.predict(grid[test]) * q[test] / truth["drag_N"].to_numpy()[test] - 1
-                rows.append({"plan": label, "data": noise, "order": order,
-                             "held-out points": int(len(rel)),
-                             "mean |rel. error| %": 100 * np.mean(np.abs(rel)),
-                             "95th pct %": 100 * np.quantile(np.abs(rel), 0.95),
-                             "max %": 100 * np.max(np.abs(rel))})
-    pd.set_option("display.width", 160)
-    print("fitted CT model against the true drag at held-out level combinations")
+    for label, runs, plan_order, degree in plans:
+        plan = make_plan(c.factors, runs, plan_order, c.plan.seed, alternatives=False,
+                         order3_degree=degree)
+        for order in range(1, plan_order + 1):
+            stats = []
+            for seed in range(1, args.seeds + 1):
+                model, e_model, e_tank = chain(c, plan, seed, order, degree)
+                stats.append((np.mean(np.abs(e_model)), np.sqrt(np.mean(e_model**2)),
+                              np.mean(np.abs(e_tank)), np.sqrt(np.mean(e_tank**2))))
+            a = np.array(stats)
+            s = 100 * np.median(a, axis=0)
+            ratio = a[:, 1] / a[:, 3]
+            rows.append({"plan": label, "order": order, "parameters": model.n_parameters,
+                         "held-out configurations": int(len(e_model)),
+                         "model mean |err| %": s[0], "model rms %": s[1],
+                         "tank mean |err| %": s[2], "tank rms %": s[3],
+                         "model / tank (rms)": float(np.median(ratio)),
+                         "ratio min": float(ratio.min()), "ratio max": float(ratio.max())})
+    pd.set_option("display.width", 200)
+    print(f"fitted ct_ship against the truth at untested configurations; medians over "
+          f"{args.seeds} seeds of the tank's faults")
     print(pd.DataFrame(rows).round(3).to_string(index=False))
-    print("tank noise: 0.5 % of the reading plus 0.01 N (1 to 2 % of the drag at 1 m/s)")
+    print("tank: each tested configuration's measured CT (reduced, unflagged runs) against the "
+          "truth; the dynamometer's noise is 0.5 % of the reading plus 0.01 N")
 
 
 if __name__ == "__main__":

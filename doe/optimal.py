@@ -14,7 +14,7 @@ import numpy as np
 
 from .properties import model_matrix
 
-__all__ = ["d_optimal"]
+__all__ = ["d_optimal", "i_criterion"]
 
 #: Candidate sets larger than this are sampled (seeded) rather than enumerated.
 MAX_CANDIDATES = 20000
@@ -60,14 +60,18 @@ def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
                 gain = (1 + d_cand) * (1 - di) + dij**2 - 1
                 j = int(np.argmax(gain))
                 if gain[j] > 1e-9:
-                    # Sherman–Morrison updates: remove x_i, add x_j.
+                    # Sherman–Morrison updates: remove x_i, add x_j; the candidates' variances
+                    # follow by the same two rank-one terms (O(N p), not O(N p^2)).
                     xj = f[j]
                     u = m_inv @ xi
+                    fu = f @ u
                     m_inv = m_inv + np.outer(u, u) / (1 - xi @ u)
+                    d_cand = d_cand + fu**2 / (1 - xi @ u)
                     v = m_inv @ xj
+                    fv = f @ v
                     m_inv = m_inv - np.outer(v, v) / (1 + xj @ v)
+                    d_cand = d_cand - fv**2 / (1 + xj @ v)
                     rows[i] = j
-                    d_cand = np.einsum("ij,jk,ik->i", f, m_inv, f)
                     improved = True
             if not improved:
                 break
@@ -77,3 +81,16 @@ def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
     if best_rows is None:
         raise ValueError("no non-singular design was found for this model and budget")
     return cand[np.sort(best_rows)]
+
+
+def i_criterion(codes, levels, order: int, order3_degree: int | None = None) -> float:
+    """Average prediction variance of the plan over the full factorial, in units of the
+    noise variance (``trace(M^-1 W)``; infinite when the model cannot be estimated)."""
+    rng = np.random.default_rng(0)
+    cand = _candidates(levels, rng)
+    f, _ = model_matrix(cand, levels, order, order3_degree)
+    x, _ = model_matrix(np.asarray(codes), levels, order, order3_degree)
+    m = x.T @ x
+    if np.linalg.matrix_rank(m) < m.shape[0]:
+        return float("inf")
+    return float(np.trace(np.linalg.solve(m, f.T @ f / len(f))))

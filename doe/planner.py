@@ -31,7 +31,7 @@ import numpy as np
 from .factors import Factor
 from .fractions import best_fraction, prime_power
 from .known import best_columns, known_arrays
-from .optimal import d_optimal
+from .optimal import d_optimal, i_criterion
 from .properties import (
     AliasEntry,
     alias_structure,
@@ -107,7 +107,8 @@ def diagnose(codes, levels, order: int, order3_degree: int | None = None) -> Dia
         parameters=n_parameters(levels, order, order3_degree),
         d_efficiency_main=d_efficiency(codes, levels, 1),
         d_efficiency_order2=d_efficiency(codes, levels, 2) if n >= 2 else float("nan"),
-        aliases=tuple(alias_structure(codes, levels, order, max_order=min(3, n))),
+        aliases=tuple(alias_structure(codes, levels, order, max_order=min(3, n),
+                                      order3_degree=order3_degree)),
         order3_degree=order3_degree,
         rank=int(np.linalg.matrix_rank(x)),
     )
@@ -353,6 +354,33 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
                            f"strength {cands[1].strength})")
         codes, kind, descr, ortho = best.codes, best.kind, best.description, True
         considered = len(cands)
+        if order3_degree and best.kind != "full factorial":
+            # The smooth order-3 tables come from least squares on any plan, so an orthogonal
+            # array buys no averages here: keep whichever plan predicts the untested
+            # configurations best (least average prediction variance over the full grid).
+            dopt = d_optimal(levels, budget, order, seed=seed, order3_degree=order3_degree)
+            v_orth = i_criterion(best.codes, levels, order, order3_degree)
+            v_dopt = i_criterion(dopt, levels, order, order3_degree)
+            considered += 1
+            if v_dopt < v_orth:
+                codes, kind, ortho = dopt, "D-optimal", False
+                descr = (f"D-optimal {budget}-run plan for the {model} model by Fedorov "
+                         f"exchange over {min(full, 20000)} candidates")
+                reasons = [f"the {model} model is fitted by least squares on any plan, so an "
+                           "orthogonal array buys no averages: the plan kept is the one that "
+                           "predicts best", f"{descr}: average prediction variance over every "
+                           f"level combination {v_dopt:.3f} σ², against {v_orth:.3f} σ² for "
+                           f"the best orthogonal candidate ({best.description}, {best.runs} "
+                           "runs); it is NOT orthogonal"]
+                n_distinct = len(np.unique(dopt, axis=0))
+                if n_distinct < budget:
+                    reasons.append(f"{n_distinct} distinct configurations, {budget - n_distinct} "
+                                   "of them tested twice (repeats measure the pure error)")
+                reasons += _balance_facts(factors, budget)
+            else:
+                reasons.append(f"average prediction variance of the {model} model over every "
+                               f"level combination {v_orth:.3f} σ², no more than the D-optimal "
+                               f"{budget}-run plan's {v_dopt:.3f} σ²")
     else:
         codes = d_optimal(levels, budget, order, seed=seed, order3_degree=order3_degree)
         kind, descr, ortho, considered = "D-optimal", (
@@ -372,19 +400,15 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
                                       _distinct_setups(np.asarray(codes), easy),
                                       factors[easy].name)
     diag = diagnose(codes, levels, order, order3_degree)
-    # Full tables are judged term by term (alias structure); smooth order-3 tables by the
-    # rank of their model matrix.
-    full_order = 2 if order3_degree else order
-    missing = [a for a in diag.aliases if len(a.term) <= full_order and not a.estimable]
+    missing = [a for a in diag.aliases if len(a.term) <= order and not a.estimable]
     if order3_degree:
         reasons.append(f"the {model} model has {p} parameters: "
                        + ("every one is estimable here" if diag.estimable else
                           f"only {diag.rank} combinations are estimable here"))
     if missing and ortho:
-        reasons.append(f"{len(missing)} terms of the order-{full_order} model share contrasts "
-                       f"with other terms (words of length {2 * full_order} or less): the "
-                       f"order-{full_order} model is not fully estimable here; their averaged "
-                       "tables carry the aliases listed")
+        reasons.append(f"{len(missing)} terms of the {model} model share contrasts with "
+                       f"other terms: the {model} model is not fully estimable here; their "
+                       "averaged tables carry the aliases listed")
     if (missing or not diag.estimable) and ortho:
         if alternatives:
             try:

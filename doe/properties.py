@@ -311,25 +311,27 @@ def _rank(x: np.ndarray) -> int:
     return int(np.sum(s > max(x.shape) * s[0] * 1e-10)) if s.size and s[0] > 0 else 0
 
 
-def alias_structure(codes, levels, order: int, max_order: int = 3) -> list[AliasEntry]:
+def alias_structure(codes, levels, order: int, max_order: int = 3,
+                    order3_degree: int | None = None) -> list[AliasEntry]:
     """Estimability and aliases of every term up to ``max_order``.
 
     ``order`` is the model the plan is asked to estimate: a term counts as estimable when, in
     the model of ``max(order, its own order)``, removing its columns lowers the rank by its
-    degrees of freedom. Aliases are listed among all terms up to ``max_order``.
+    degrees of freedom. Aliases are listed among all terms up to ``max_order``. With
+    ``order3_degree`` the order-3 terms are the smooth ones (:func:`term_contrasts`).
     """
     codes, levels = _as_codes(codes, levels)
     n_runs, n = codes.shape
     max_order = min(max_order, n)
     terms = model_terms(n, max_order)
-    mats = {t: term_matrix(codes, levels, t) for t in terms}
+    mats = {t: term_matrix(codes, levels, t, order3_degree) for t in terms}
     projectors: dict[int, tuple[np.ndarray, list]] = {}
 
     def row_space(o: int):
         # A coefficient block is estimable iff its unit vectors lie in the row space of X
         # (Searle, *Linear Models*, 1971, sec. 5.4): with X = U S V', iff V V' e_j = e_j.
         if o not in projectors:
-            x, owner = model_matrix(codes, levels, o)
+            x, owner = model_matrix(codes, levels, o, order3_degree)
             _, sv, vt = np.linalg.svd(x, full_matrices=False)
             keep = sv > max(x.shape) * sv[0] * 1e-10
             projectors[o] = (vt[keep].T, owner)

@@ -92,8 +92,8 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
 
     ``factors`` are the campaign's factors (their columns code the configurations);
     ``floor_rel`` is the smallest relative scatter believed; ``min_error`` the smallest
-    relative drag error called an outlier (the order-2 model's own misfit reaches some 10 %
-    on the default campaign, so less than that cannot be told from misfit).
+    relative drag error called an outlier (an order-2 model's own misfit reaches some 10 %
+    on the paper's 128-run campaign, so less than that cannot be told from misfit).
     """
     n = len(frame)
     flags = np.array([""] * n, dtype=object)
@@ -123,12 +123,17 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
                            "change_N": float(d[-1] - d[0]),
                            "change_pct": float(100 * (d[-1] - d[0]) / d[0]) if d[0] else np.nan})
 
-    # The plan's runs against an order-2 effects model of log drag.
+    # The plan's runs against an effects model of log drag: the smooth order-3 model where
+    # the plan holds it with runs to spare (its misfit is a few per cent, not some ten), else
+    # order 2.
     rows = np.flatnonzero(in_plan)
     sub = frame.iloc[rows]
     codes = np.stack([f.codes(sub[f.column].to_numpy(float)) for f in factors], axis=1)
     levels = [f.n_levels for f in factors]
-    x, _ = model_matrix(codes, levels, 2)
+    values = [f.levels for f in factors]
+    x, _ = model_matrix(codes, levels, 3, 2, values)
+    if len(rows) < 2 * x.shape[1] or np.linalg.matrix_rank(x) < x.shape[1]:
+        x, _ = model_matrix(codes, levels, 2)
     y = logd[rows]
     prior = flags[rows] == ""
     resid, sigma = _robust_deleted_residuals(x, y, prior, floor_rel)

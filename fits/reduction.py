@@ -63,6 +63,27 @@ class Reduction:
         }).reset_index()
 
 
+def _prohaska_on(coeffs: pd.DataFrame, rows: np.ndarray) -> ProhaskaResult:
+    return prohaska(*(coeffs[k].to_numpy()[rows] for k in ("ct_model", "cf_model", "froude",
+                                                            "re_model")))
+
+
+def _off_the_line(frame: pd.DataFrame, coeffs: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
+    """The Prohaska points without those off the line (where there are enough to tell).
+
+    A dedicated Prohaska run off the line is a bad run and is flagged; a run of the plan that
+    happens to be slow and upright only leaves the Prohaska fit (the line need not hold at
+    its Froude number) and is judged by the effects check like any other.
+    """
+    if len(rows) < 4:
+        return rows
+    bad = prohaska_outliers(*(coeffs[k].to_numpy()[rows] for k in ("ct_model", "cf_model",
+                                                                   "froude")))
+    dedicated = frame["change"].astype(str).str.startswith("prohaska").to_numpy()[rows]
+    frame.loc[frame.index[rows[bad & dedicated]], "flag"] = "outlier"
+    return rows[~bad]
+
+
 def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors,
                         prohaska_trim_deg: float | None = None,
                         prohaska_displacement_kg: float | None = None,
@@ -79,27 +100,20 @@ def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors
     coeffs = model_coefficients(frame, settings)
     rows = prohaska_points(frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
                            displacement_kg=prohaska_displacement_kg)
-    if len(rows) >= 4:
-        bad = prohaska_outliers(coeffs["ct_model"].to_numpy()[rows],
-                                coeffs["cf_model"].to_numpy()[rows],
-                                coeffs["froude"].to_numpy()[rows])
-        frame.loc[frame.index[rows[bad]], "flag"] = "outlier"
-        rows = rows[~bad]
+    rows = _off_the_line(frame, coeffs, rows)
     if len(rows) < 2:
         raise ValueError(f"no low-speed upright runs for Prohaska: {len(rows)} unflagged runs "
                          f"at zero heel and leeway with Fn <= {fn_max:g}; add a [prohaska] "
                          "section to the campaign or give the form factor")
-    pr = prohaska(coeffs["ct_model"].to_numpy()[rows], coeffs["cf_model"].to_numpy()[rows],
-                  coeffs["froude"].to_numpy()[rows], coeffs["re_model"].to_numpy()[rows])
+    pr = _prohaska_on(coeffs, rows)
     by_heel = {}
     if per_heel:
         for h in sorted(frame["heel_deg"].unique()):
-            r = prohaska_points(frame, coeffs, fn_max=fn_max, heel_deg=h)
+            r = _off_the_line(frame, coeffs, prohaska_points(
+                frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
+                displacement_kg=prohaska_displacement_kg, heel_deg=h))
             if len(r) >= 2:
-                by_heel[float(h)] = prohaska(coeffs["ct_model"].to_numpy()[r],
-                                             coeffs["cf_model"].to_numpy()[r],
-                                             coeffs["froude"].to_numpy()[r],
-                                             coeffs["re_model"].to_numpy()[r])
+                by_heel[float(h)] = _prohaska_on(coeffs, r)
     k = pr.form_factor if form_factor is None else form_factor
     table = to_full_scale(frame, settings, k)
     notes = []

@@ -97,7 +97,8 @@ def prohaska_points(frame: pd.DataFrame, coeffs: pd.DataFrame, fn_max: float = 0
                     fn_min: float = 0.0, trim_deg: float | None = None,
                     displacement_kg: float | None = None, heel_deg: float = 0.0) -> np.ndarray:
     """Row positions of the unflagged runs at ``heel_deg`` (0: upright), zero leeway,
-    ``fn_min < Fn <= fn_max``, at one trim and displacement (given, or the most common)."""
+    ``fn_min < Fn <= fn_max``, at one trim and displacement (given, or the trim nearest zero
+    and the displacement with the most distinct speeds there)."""
     ok = (np.isclose(frame["heel_deg"].to_numpy(float), heel_deg)
           & np.isclose(frame["leeway_deg"].to_numpy(float), 0.0)
           & (coeffs["froude"].to_numpy() > fn_min) & (coeffs["froude"].to_numpy() <= fn_max + 1e-12))
@@ -107,7 +108,13 @@ def prohaska_points(frame: pd.DataFrame, coeffs: pd.DataFrame, fn_max: float = 0
         return np.array([], dtype=int)
     sub = frame[ok]
     trim = trim_deg if trim_deg is not None else sub.loc[sub["trim_deg"].abs().idxmin(), "trim_deg"]
-    disp = displacement_kg if displacement_kg is not None else sub["displacement_kg"].mode().iloc[0]
+    if displacement_kg is None:
+        # The displacement with the most distinct speeds at that trim: a Prohaska line needs
+        # Froude numbers, and repeats of one reference run are a single point.
+        at_trim = sub[np.isclose(sub["trim_deg"].to_numpy(float), trim)]
+        disp = at_trim.groupby("displacement_kg")["speed_mps"].nunique().idxmax()
+    else:
+        disp = displacement_kg
     ok &= np.isclose(frame["trim_deg"].to_numpy(float), trim) & np.isclose(
         frame["displacement_kg"].to_numpy(float), disp)
     return np.flatnonzero(ok)

@@ -28,7 +28,7 @@ import pandas as pd
 from carene.fits.water import water
 from .delft import DelftHull, FORCE_COLUMNS
 
-__all__ = ["TankFaults", "tow_run_sheet", "MEASURED_COLUMNS"]
+__all__ = ["TankFaults", "tow_run_sheet", "truth_on_grid", "MEASURED_COLUMNS"]
 
 MEASURED_COLUMNS = FORCE_COLUMNS + ["water_temp_C", "wetted_area_m2"]
 
@@ -142,3 +142,21 @@ def tow_run_sheet(sheet: pd.DataFrame, hull: DelftHull, faults: TankFaults = Tan
     for k, v in drift_cols.items():
         truth[k] = v
     return meas, truth
+
+
+def truth_on_grid(hull: DelftHull, factors, water_temp_C: float = 15.0,
+                  kind: str = "fresh") -> pd.DataFrame:
+    """What a perfect tank would measure at every level combination of ``factors``: the
+    truth to judge a fitted model against where the plan made no test.
+
+    A frame shaped like :func:`tow_run_sheet`'s measurements (factor columns, the channels,
+    ``water_temp_C``, ``wetted_area_m2``), one row per level combination, every run at
+    ``water_temp_C`` in ``kind`` water.
+    """
+    grids = np.meshgrid(*[np.asarray(f.levels, float) for f in factors], indexing="ij")
+    sheet = pd.DataFrame({f.column: g.ravel() for f, g in zip(factors, grids)})
+    sheet.insert(0, "run", np.arange(1, len(sheet) + 1))
+    sheet = sheet.assign(config=sheet["run"], change="", start_h=0.0, day=1)
+    measured, _ = tow_run_sheet(sheet, hull, TankFaults.perfect(water_temp_C, kind))
+    return measured
+

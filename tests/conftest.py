@@ -24,6 +24,14 @@ def default_plan(default_campaign):
                      order3_degree=c.plan.order3_degree)
 
 
+@pytest.fixture(scope="session")
+def paper_plan(default_campaign):
+    """The paper's budget: 128 configurations planned for the order-2 model."""
+    from carene.doe.planner import make_plan
+
+    return make_plan(default_campaign.factors, 128, 2, default_campaign.plan.seed)
+
+
 @pytest.fixture
 def cli(capsys):
     """Run the carene command line in-process: returns (exit status, stdout, stderr)."""

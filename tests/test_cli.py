@@ -24,10 +24,12 @@ def test_init_writes_commented_campaign_and_refuses_overwrite(tmp_path, cli):
 
 def test_plan_writes_run_sheet_and_json(tmp_path, cli):
     out_csv = tmp_path / "plan.csv"
-    code, out, err = cli("plan", ROOT / "data" / "campaign.toml", "--out", out_csv, "--json")
+    code, out, err = cli("plan", ROOT / "data" / "campaign.toml", "--out", out_csv, "--json",
+                         "--runs", "128", "--order", "2")
     assert code == 0, err
     summary = json.loads(out)
     assert summary["configurations"] == 128 and summary["diagnostics"]["strength"] == 3
+    assert summary["diagnostics"]["order3_degree"] is None      # order 2: no order-3 tables
     sheet = pd.read_csv(out_csv)
     assert list(sheet.columns) == ["run", "config", "speed_mps", "heel_deg", "trim_deg",
                                    "leeway_deg", "displacement_kg", "change", "start_h", "day"]
@@ -47,7 +49,14 @@ def test_plan_writes_run_sheet_and_json(tmp_path, cli):
 def test_plan_human_summary(cli):
     code, out, _ = cli("plan", ROOT / "data" / "campaign.toml")
     assert code == 0
-    assert "strength: 3" in out and "why this plan" in out and "ordering saves" in out
+    assert "why this plan" in out and "ordering saves" in out
+    assert "order-3 tables of degree 2: 136 parameters, rank 136" in out
+    code, out, _ = cli("plan", ROOT / "data" / "campaign.toml", "--runs", "128", "--order", "2")
+    assert code == 0 and "strength: 3" in out
+    # Full tables asked: the 242 parameters of the order-3 model do not fit 128 runs.
+    code, _, err = cli("plan", ROOT / "data" / "campaign.toml", "--runs", "128",
+                       "--order3-degree", "0")
+    assert code == 2 and "below the 242 parameters" in err
 
 
 def edit(old, new):
@@ -68,8 +77,10 @@ BAD = [
      "ascending", "heel_deg ="),
     ("negative speed", lambda: edit("speed_mps = [1.0, 1.5, 2.0, 2.5]", "speed_mps = [-1.0, 1.5, 2.0, 2.5]"),
      "must be positive", "speed_mps ="),
-    ("budget below parameters", lambda: edit("runs = 128", "runs = 64"),
-     "below the 80 parameters", "runs = 64"),
+    ("budget below parameters", lambda: edit("runs = 384", "runs = 64"),
+     "below the 136 parameters", "runs = 64"),
+    ("order-3 degree below 1", lambda: edit("order3_degree = 2", "order3_degree = 0"),
+     "order3_degree must be at least 1", "order3_degree ="),
     ("unknown key", lambda: edit("seed = 1 ", "sead = 1 "), "unknown key 'sead'", "sead ="),
     ("non-numeric", lambda: edit("leeway_deg = [0.0, 2.0, 4.0, 6.0]", 'leeway_deg = [0.0, "two", 4.0, 6.0]'),
      "non-numeric level", "leeway_deg ="),

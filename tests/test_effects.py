@@ -186,3 +186,88 @@ def test_responses_through_zero_are_normalised_by_range():
     assert et.normalisation == "range" and et.range_ == pytest.approx(np.ptp(y))
     et2 = error_table(FACTORS, x, 2 + x[:, 0] ** 2, 1, "even", folds=3)
     assert et2.normalisation == "relative"
+
+
+# ------------------------------------------------------------------ smooth order-3 tables
+def test_polynomial_contrasts_are_orthonormal_and_span_the_contrast_space():
+    from carene.doe.properties import contrasts, polynomial_contrasts
+
+    for values in ((1.0, 1.5, 2.0, 2.5), (-30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0),
+                   (0.0, 1.0, 3.0, 7.0)):
+        s = len(values)
+        for d in range(1, s):
+            c = polynomial_contrasts(values, d)
+            np.testing.assert_allclose(c.T @ c / s, np.eye(d), atol=1e-12)
+            np.testing.assert_allclose(c.sum(axis=0), 0.0, atol=1e-12)
+            # Column k is a polynomial of degree k in the level values: the next difference
+            # of its values on the levels vanishes beyond degree d (equal spacing only).
+        full = polynomial_contrasts(values, s - 1)
+        h = contrasts(s)
+        proj = full @ np.linalg.lstsq(full, h, rcond=None)[0]
+        np.testing.assert_allclose(proj, h, atol=1e-10)    # the same sum-to-zero space
+    c = polynomial_contrasts((1.0, 1.5, 2.0, 2.5), 2)
+    np.testing.assert_allclose(np.diff(c[:, 0], 2), 0.0, atol=1e-12)   # linear
+    np.testing.assert_allclose(np.diff(c[:, 1], 3), 0.0, atol=1e-12)   # quadratic
+    with pytest.raises(ValueError):
+        polynomial_contrasts((1.0, 2.0), 2)
+
+
+def smooth_function(rng, factors, cubic=0.0):
+    """Random order-2 tables plus, for each triple, a product of quadratics of the level
+    values (optionally a cubic in the first factor too)."""
+    from itertools import combinations
+
+    tabs = {t: rng.normal(size=[factors[i].n_levels for i in t])
+            for o in (1, 2) for t in combinations(range(len(factors)), o)}
+    coef = {t: rng.normal(size=(3, 3, 3)) for t in combinations(range(len(factors)), 3)}
+
+    def f(x):
+        codes = np.stack([fa.codes(x[:, i]) for i, fa in enumerate(factors)], 1)
+        out = 1.0 + sum(tab[tuple(codes[:, list(t)].T)] for t, tab in tabs.items())
+        for (i, j, k), c in coef.items():
+            u = [(x[:, m] - np.mean(factors[m].levels)) / np.ptp(factors[m].levels)
+                 for m in (i, j, k)]
+            out = out + np.einsum("abc,an,bn,cn->n", c, *[np.vander(v, 3, increasing=True).T
+                                                          for v in u])
+        return out + cubic * ((x[:, 0] - 1.75) ** 3) * x[:, 1] * x[:, 3]
+    return f
+
+
+def test_smooth_order_3_recovers_products_of_quadratics_exactly(default_plan):
+    """The smooth model holds every order-2 table and products of quadratics in three
+    factors: fitted on the full factorial or on the default 384-run plan, it reproduces such
+    a function at every level combination; a cubic in speed it cannot hold."""
+    rng = np.random.default_rng(3)
+    f = smooth_function(rng, FACTORS)
+    grid = full_grid(FACTORS)
+    plan_x = np.column_stack([np.asarray(fa.levels)[default_plan.codes[:, i]]
+                              for i, fa in enumerate(FACTORS)])
+    for x in (grid, plan_x):
+        m = fit_effects(FACTORS, x, f(x), 3, order3_degree=2)
+        assert m.n_parameters == 136 and m.rank == 136 and not m.aliased
+        assert m.method == "least squares" and m.order3_degree == 2
+        np.testing.assert_allclose(m.predict(grid), f(grid), atol=1e-9)
+    g = smooth_function(np.random.default_rng(3), FACTORS, cubic=5.0)
+    m = fit_effects(FACTORS, grid, g(grid), 3, order3_degree=2)
+    assert np.max(np.abs(m.predict(grid) - g(grid))) > 1e-3
+    assert np.max(np.abs(fit_effects(FACTORS, grid, g(grid), 3).predict(grid) - g(grid))) < 1e-9
+
+
+def test_smooth_order_3_keeps_symmetry_and_round_trips(default_plan):
+    rng = np.random.default_rng(4)
+    plan_x = np.column_stack([np.asarray(fa.levels)[default_plan.codes[:, i]]
+                              for i, fa in enumerate(FACTORS)])
+    y = rng.normal(size=len(plan_x)) + plan_x[:, 1] * plan_x[:, 3]
+    for sym in ("odd", "even"):
+        m = fit_effects(FACTORS, plan_x, y, 3, sym, order3_degree=2)
+        pts = rng.uniform([1.0, 0.0, -1.0, 0.0, 100.0], [2.5, 30.0, 2.0, 6.0, 125.0], (50, 5))
+        flip = pts * [1, -1, 1, -1, 1]
+        sign = -1.0 if sym == "odd" else 1.0
+        np.testing.assert_allclose(m.predict(flip), sign * m.predict(pts), atol=1e-12)
+    with pytest.raises(ValueError, match="least squares"):
+        fit_effects(FACTORS, full_grid(FACTORS), rng.normal(size=512), 3, method="averages",
+                    order3_degree=2)
+    hull = FittedHull({"ct": m}, "model", 2.5)
+    back = FittedHull.loads(hull.dumps()).models["ct"]
+    assert back.order3_degree == 2
+    np.testing.assert_array_equal(back.predict(pts), m.predict(pts))

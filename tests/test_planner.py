@@ -21,17 +21,43 @@ def test_full_factorial_when_it_fits():
     assert all(a.clear for a in p.diagnostics.aliases)
 
 
-def test_default_campaign_plan(default_plan):
-    d = default_plan.diagnostics
-    assert default_plan.runs == 128 and default_plan.orthogonal
-    assert d.strength == 3 == strength(default_plan.codes, default_plan.levels)
+def test_paper_budget_plan(paper_plan):
+    d = paper_plan.diagnostics
+    assert paper_plan.runs == 128 and paper_plan.orthogonal
+    assert d.strength == 3 == strength(paper_plan.codes, paper_plan.levels)
     assert d.balance == ((32,) * 4, (32,) * 4, (32,) * 4, (32,) * 4, (64, 64))
-    assert any("strength 4 needs a multiple of 256" in r for r in default_plan.reasons)
+    assert any("strength 4 needs a multiple of 256" in r for r in paper_plan.reasons)
     # Every order-3 table is an average over equally filled cells (strength 3)...
     assert all(a.averaged for a in d.aliases)
     # ...but in a fraction the order-3 tables are aliased: the diagnostics say with what.
     assert all(a.aliases for a in d.aliases if len(a.term) == 3)
     assert d.d_efficiency_main == pytest.approx(1.0)
+
+
+def test_default_campaign_plan_estimates_the_smooth_order_3_model(default_plan):
+    """384 configurations for the order-3 model with quadratic order-3 tables: 136
+    parameters (counted by hand: 1 + 13 main + 66 order 2 + 4·8 + 6·4 order 3), every one
+    estimable, and the D-optimal plan kept because it predicts better than the best
+    orthogonal candidate."""
+    from carene.doe.optimal import i_criterion
+    from carene.doe.properties import model_matrix
+
+    d = default_plan.diagnostics
+    assert default_plan.runs == 384 and d.order == 3 and d.order3_degree == 2
+    assert d.parameters == 1 + 13 + 66 + 4 * 8 + 6 * 4 == 136 and d.estimable
+    assert all(a.estimable for a in d.aliases)
+    assert not default_plan.orthogonal and default_plan.kind == "D-optimal"
+    assert any("predicts best" in r for r in default_plan.reasons)
+    # The average prediction variance by its definition: the mean over every level
+    # combination of x' (X'X)^-1 x, against the trace formula the planner uses.
+    levels = default_plan.levels
+    x, _ = model_matrix(default_plan.codes, levels, 3, 2)
+    grid = np.indices(levels).reshape(len(levels), -1).T
+    g, _ = model_matrix(grid, levels, 3, 2)
+    direct = np.mean(np.einsum("ij,ij->i", g @ np.linalg.inv(x.T @ x), g))
+    assert i_criterion(default_plan.codes, levels, 3, 2) == pytest.approx(direct, rel=1e-9)
+    # No orthogonal plan can beat p / n (its information matrix is at most n I).
+    assert direct >= 136 / 384 - 1e-12
 
 
 def test_128_runs_cannot_balance_a_three_level_factor():
@@ -101,7 +127,7 @@ def test_claimed_properties_hold_by_counting(levels, budget, seed):
         assert t >= 2
 
 
-def test_tank_friendly_alternative_for_the_default_campaign(default_plan, default_campaign):
+def test_tank_friendly_alternative_for_the_paper_budget(paper_plan, default_campaign):
     """Two speeds per set-up: half the set-ups, still strength 3, one more word of length 4
     (the only GWLP that structure allows over GF(2)), and a shorter run sheet."""
     from dataclasses import replace
@@ -109,13 +135,13 @@ def test_tank_friendly_alternative_for_the_default_campaign(default_plan, defaul
     from carene.doe.planner import _distinct_setups
     from carene.doe.schedule import schedule
 
-    assert _distinct_setups(default_plan.codes, 0) == 128
-    text, codes = default_plan.tank_friendly[0]
-    levels = default_plan.levels
+    assert _distinct_setups(paper_plan.codes, 0) == 128
+    text, codes = paper_plan.tank_friendly[0]
+    levels = paper_plan.levels
     assert _distinct_setups(codes, 0) == 64 and strength(codes, levels) == 3
     np.testing.assert_allclose(gwlp(codes, levels), [1, 0, 0, 0, 2, 1])
     assert "2 speed levels per set-up" in text
     c = default_campaign
-    base = schedule(default_plan, c.tank, seed=1)
-    alt = schedule(replace(default_plan, codes=codes), c.tank, seed=1)
+    base = schedule(paper_plan, c.tank, seed=1)
+    alt = schedule(replace(paper_plan, codes=codes), c.tank, seed=1)
     assert alt.total_h < base.total_h and alt.changes["attitude"] < base.changes["attitude"]

@@ -47,9 +47,14 @@ def test_times_fit_the_day_and_increase(sheet, default_campaign):
         assert span + last <= tank.day_hours + 1e-9
 
 
-def test_ordering_beats_random(sheet):
+def test_ordering_beats_random(sheet, paper_plan, default_campaign):
     assert sheet.total_h < sheet.random_total_h
-    assert 40 < sheet.total_h < 90     # the paper's campaign: about 64 hours
+    # Attitudes are dear and speeds cheap: three times the paper's configurations cost
+    # twice its tank time.
+    assert 110 < sheet.total_h < 150
+    paper = schedule(paper_plan, default_campaign.tank, seed=1)
+    assert 40 < paper.total_h < 90     # the paper's campaign: about 64 hours
+    assert sheet.total_h < 2.5 * paper.total_h
 
 
 def test_run_time_model():
