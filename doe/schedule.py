@@ -184,10 +184,13 @@ def _timeline(frame: pd.DataFrame, sequence: list[tuple[int, bool]], tank: Tank,
             opened = True
         c, _ = cost(state, row)
         dt = c + float(run_time_s(values[row, 0], tank))
-        closing = float(run_time_s(values[ref, 0], tank)) + tank.attitude_change_s if ref is not None else 0.0
+        # The day closes with the reference of the ballast the model is in, which is not the
+        # next run's when that run starts a new ballast block.
+        close_ref = references.get(values[state, 4], ref) if references and state is not None else ref
+        closing = float(run_time_s(values[close_ref, 0], tank)) + tank.attitude_change_s if close_ref is not None else 0.0
         if t_day > 0 and t_day + dt + closing > day_s and len(out) > 1:
-            if ref is not None:
-                emit(ref, True)
+            if close_ref is not None:
+                emit(close_ref, True)
             day += 1
             t_day = 0.0
             opened = False
@@ -204,8 +207,8 @@ def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
     """Order a plan's configurations into a run sheet with start times and days.
 
     ``prohaska`` (a :class:`carene.doe.campaign.ProhaskaRuns`) adds the upright low-speed runs
-    for the form factor as a block at the start, numbered after the plan's configurations;
-    their ``change`` reads ``prohaska (...)``.
+    for the form factor as a block at the start, numbered after the plan's configurations,
+    in alternating speed order; their ``change`` reads ``prohaska (...)``.
     """
     frame = pd.DataFrame(plan.values())
     frame.insert(0, "config", np.arange(1, len(frame) + 1))
@@ -220,7 +223,13 @@ def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
         first = prohaska.displacement_kg
     order = order_configurations(frame.iloc[:n_plan], randomise=randomise, seed=seed,
                                  first_ballast=first)
-    order = np.r_[np.arange(n_plan, len(frame)), order]
+    # The Prohaska block in alternating order (slowest, fastest, second slowest, ...): speed
+    # changes are set-points, and a zero that drifts linearly over the block then runs across
+    # the speeds instead of along them, where it would tilt the Prohaska line.
+    n_pro = len(frame) - n_plan
+    by_speed = n_plan + np.argsort(frame["speed_mps"].to_numpy()[n_plan:], kind="stable")
+    alternating = [by_speed[(k // 2) if k % 2 == 0 else n_pro - 1 - k // 2] for k in range(n_pro)]
+    order = np.r_[np.asarray(alternating, dtype=np.int64), order]
     refs = None
     if reference_runs:
         disp = frame["displacement_kg"].to_numpy()[:n_plan]

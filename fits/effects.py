@@ -131,35 +131,43 @@ class EffectsFit:
             self._grid = g
         return self._grid
 
-    def _locate(self, x: np.ndarray):
+    def _locate(self, x: np.ndarray, square_axes=()):
         """Per factor: lower cell index, weight, and whether the point was clamped."""
         lo, w = [], []
         outside = np.zeros(x.shape[0], dtype=bool)
         for i, f in enumerate(self.factors):
-            lv = np.asarray(f.levels)
+            lv = np.asarray(f.levels, dtype=float)
             xi = np.ascontiguousarray(x[:, i])
             xc = np.clip(xi, lv[0], lv[-1])
             outside |= xc != xi
             j = np.searchsorted(lv, xc, side="right") - 1
             np.clip(j, 0, len(lv) - 2, out=j)
             lo.append(j.astype(np.int32))
-            step = np.diff(lv)
-            w.append((xc - lv[j]) / step[j])
+            if f.name in square_axes:
+                # Linear in the signed square of the value: a quadratic through zero (the
+                # induced drag in leeway) is then exact between the levels.
+                sq = lambda a: a * np.abs(a)  # noqa: E731
+                w.append((sq(xc) - sq(lv[j])) / (sq(lv[j + 1]) - sq(lv[j])))
+            else:
+                w.append((xc - lv[j]) / np.diff(lv)[j])
         return lo, w, outside
 
-    def predict(self, x, return_outside: bool = False):
+    def predict(self, x, return_outside: bool = False, square_axes=()):
         """Interpolated prediction at points ``x`` (rows; columns in the order of ``factors``,
         or a mapping / DataFrame keyed by factor column or name).
 
         Points outside the tested box are clamped to it; ``return_outside=True`` also returns
-        the boolean mask of those points.
+        the boolean mask of those points. Between levels the tables are interpolated
+        linearly, along the factors named in ``square_axes`` linearly in the signed square
+        of the value (for an even response near zero leeway, whose induced drag goes as
+        leeway squared; the values at the levels are the same).
         """
         x = self._matrix(x)
         grid = self.grid()
         flat = grid.ravel()
         n = len(self.factors)
         strides = [int(np.prod(grid.shape[i + 1:])) for i in range(n)]
-        lo, w, outside = self._locate(x)
+        lo, w, outside = self._locate(x, tuple(square_axes))
         out = np.empty(x.shape[0])
         chunk = 1 << 15
         corners = 1 << n

@@ -112,28 +112,32 @@ def prohaska(ct, cf, froude, reynolds=None, exponent: float = 4.0) -> ProhaskaRe
 
 
 def prohaska_outliers(ct, cf, froude, exponent: float = 4.0, k_sigma: float = 5.0,
-                      floor_rel: float = 0.005) -> np.ndarray:
+                      floor_rel: float = 0.02) -> np.ndarray:
     """Points that stray from the Prohaska line of the others (boolean mask).
 
-    Deleted residuals, judged against their median absolute deviation (floored at
-    ``floor_rel`` of CT/CF); repeated until nothing new is found, never below three points.
+    The most extreme point (largest deleted residual) is judged against the scatter of the
+    others about their own line (median absolute deviation, floored at ``floor_rel`` of
+    CT/CF), so that a gross error does not inflate the yardstick it is judged by; repeated
+    until nothing new is found, never below three points. The floor (2 %, so 10 % at five
+    deviations) is set by the slowest runs, where a dynamometer's absolute noise is 1 to 2 %
+    of the drag and a median of seven deviations can come out small by chance.
     """
     ct, cf, fn = (np.asarray(a, float).ravel() for a in (ct, cf, froude))
     y = ct / cf
     a = np.column_stack([np.ones_like(y), fn**exponent / cf])
     out = np.zeros(len(y), dtype=bool)
     while (~out).sum() > 3:
-        keep = ~out
-        resid = np.empty(len(y))
-        for i in range(len(y)):
-            others = keep.copy()
-            others[i] = False
+        keep = np.flatnonzero(~out)
+        resid = np.empty(len(keep))
+        for k, i in enumerate(keep):
+            others = keep[keep != i]
             coef, *_ = np.linalg.lstsq(a[others], y[others], rcond=None)
-            resid[i] = y[i] - a[i] @ coef
-        r = resid[keep]
-        sigma = max(robust_sigma(r), floor_rel * np.median(y))
-        new = keep & (np.abs(resid) > k_sigma * sigma)
-        if not new.any():
+            resid[k] = y[i] - a[i] @ coef
+        worst = int(np.argmax(np.abs(resid)))
+        others = np.delete(keep, worst)
+        coef, *_ = np.linalg.lstsq(a[others], y[others], rcond=None)
+        sigma = max(robust_sigma(y[others] - a[others] @ coef), floor_rel * np.median(y))
+        if abs(resid[worst]) <= k_sigma * sigma:
             break
-        out |= new & (np.abs(resid) == np.abs(resid[keep]).max())   # one at a time
+        out[keep[worst]] = True
     return out

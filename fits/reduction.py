@@ -68,6 +68,14 @@ def _prohaska_on(coeffs: pd.DataFrame, rows: np.ndarray) -> ProhaskaResult:
                                                             "re_model")))
 
 
+def _dedicated_first(frame: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
+    """The dedicated Prohaska runs among ``rows`` when there are four or more: a slow upright
+    run of the plan near Fn 0.2 sits where the wave resistance no longer follows Fn^4, and a
+    noisy one bends the line without being caught."""
+    dedicated = frame["change"].astype(str).str.startswith("prohaska").to_numpy()[rows]
+    return rows[dedicated] if dedicated.sum() >= 4 else rows
+
+
 def _off_the_line(frame: pd.DataFrame, coeffs: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
     """The Prohaska points without those off the line (where there are enough to tell).
 
@@ -100,7 +108,7 @@ def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors
     coeffs = model_coefficients(frame, settings)
     rows = prohaska_points(frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
                            displacement_kg=prohaska_displacement_kg)
-    rows = _off_the_line(frame, coeffs, rows)
+    rows = _off_the_line(frame, coeffs, _dedicated_first(frame, rows))
     if len(rows) < 2:
         raise ValueError(f"no low-speed upright runs for Prohaska: {len(rows)} unflagged runs "
                          f"at zero heel and leeway with Fn <= {fn_max:g}; add a [prohaska] "
@@ -109,9 +117,9 @@ def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors
     by_heel = {}
     if per_heel:
         for h in sorted(frame["heel_deg"].unique()):
-            r = _off_the_line(frame, coeffs, prohaska_points(
+            r = _off_the_line(frame, coeffs, _dedicated_first(frame, prohaska_points(
                 frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
-                displacement_kg=prohaska_displacement_kg, heel_deg=h))
+                displacement_kg=prohaska_displacement_kg, heel_deg=h)))
             if len(r) >= 2:
                 by_heel[float(h)] = _prohaska_on(coeffs, r)
     k = pr.form_factor if form_factor is None else form_factor

@@ -128,7 +128,9 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
 
     Heel and leeway of opposite signs, which no tank campaign of one quarter tests, are
     extended additively from the tested lines heel-only and leeway-only (see the code).
-    Outside the tested box the fitted model holds its edge values (clamps); below the
+    Even responses (drag) are interpolated between the leeway levels linearly in leeway
+    squared, so that the induced drag keeps its shape near zero leeway; the values at the
+    levels are the fit's. Outside the tested box the fitted model holds its edge values (clamps); below the
     slowest tested speed the forces and moments are carried down as ``V^2`` (a coefficient
     held constant), so that the hull comes to rest with the boat. The box is returned with
     the table so that solutions outside it can be flagged.
@@ -156,7 +158,11 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
 
     def predict(name):
         model = fitted.models[name]
-        out = model.predict(points)
+        # Drag is even in leeway and grows as its square near zero (induced drag): linear
+        # interpolation between the levels 0 and 2 deg would make it linear there, and the
+        # boat sailing downwind at a fraction of a degree pays twice the induced drag.
+        square = ("leeway",) if model.symmetry == "even" else ()
+        out = model.predict(points, square_axes=square)
         # The quarter the tank tested (heel, leeway >= 0) and its mirror image say nothing of
         # heel and leeway of opposite signs (a boat starting or tacking sails there); that
         # quadrant is extended additively from the two tested lines that bound it:
@@ -164,7 +170,8 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         if mixed.any():
             sub = {k: np.asarray(a)[mixed] for k, a in points.items()}
             zero = np.zeros(int(mixed.sum()))
-            at = lambda h, b: model.predict({**sub, "heel_deg": h, "leeway_deg": b})  # noqa: E731
+            at = lambda h, b: model.predict({**sub, "heel_deg": h, "leeway_deg": b},  # noqa: E731
+                                            square_axes=square)
             out = out.copy()
             out[mixed] = (at(sub["heel_deg"], zero) + at(zero, sub["leeway_deg"])
                           - at(zero, zero))

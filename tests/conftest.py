@@ -26,10 +26,15 @@ def default_plan(default_campaign):
 
 @pytest.fixture(scope="session")
 def paper_plan(default_campaign):
-    """The paper's budget: 128 configurations planned for the order-2 model."""
+    """The paper's budget: 128 configurations planned for the order-2 model, on its four
+    speeds (1, 1.5, 2, 2.5 m/s)."""
+    from dataclasses import replace
+
     from carene.doe.planner import make_plan
 
-    return make_plan(default_campaign.factors, 128, 2, default_campaign.plan.seed)
+    factors = list(default_campaign.factors)
+    factors[0] = replace(factors[0], levels=(1.0, 1.5, 2.0, 2.5))
+    return make_plan(factors, 128, 2, default_campaign.plan.seed)
 
 
 @pytest.fixture

@@ -10,6 +10,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "data" / "campaign.toml").read_text()
+SPEEDS = "speed_mps = [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75]"
+#: The paper's campaign: four speeds, 128 configurations.
+PAPER = DEFAULT.replace(SPEEDS, "speed_mps = [1.0, 1.5, 2.0, 2.5]").replace("runs = 512", "runs = 128")
 
 
 
@@ -24,8 +27,9 @@ def test_init_writes_commented_campaign_and_refuses_overwrite(tmp_path, cli):
 
 def test_plan_writes_run_sheet_and_json(tmp_path, cli):
     out_csv = tmp_path / "plan.csv"
-    code, out, err = cli("plan", ROOT / "data" / "campaign.toml", "--out", out_csv, "--json",
-                         "--runs", "128", "--order", "2")
+    paper = tmp_path / "paper.toml"
+    paper.write_text(PAPER)
+    code, out, err = cli("plan", paper, "--out", out_csv, "--json", "--order", "2")
     assert code == 0, err
     summary = json.loads(out)
     assert summary["configurations"] == 128 and summary["diagnostics"]["strength"] == 3
@@ -41,21 +45,22 @@ def test_plan_writes_run_sheet_and_json(tmp_path, cli):
     assert summary["run_sheet"]["carriage_runs"] == len(sheet)
     # No overwrite without --force; nothing left behind by the refused write.
     before = out_csv.read_bytes()
-    code, _, err = cli("plan", ROOT / "data" / "campaign.toml", "--out", out_csv)
+    code, _, err = cli("plan", paper, "--out", out_csv)
     assert code == 2 and out_csv.read_bytes() == before
     assert not list(tmp_path.glob(".plan.csv.*"))
 
 
-def test_plan_human_summary(cli):
+def test_plan_human_summary(cli, tmp_path):
     code, out, _ = cli("plan", ROOT / "data" / "campaign.toml")
     assert code == 0
     assert "why this plan" in out and "ordering saves" in out
-    assert "order-3 tables of degree 2: 136 parameters, rank 136" in out
-    code, out, _ = cli("plan", ROOT / "data" / "campaign.toml", "--runs", "128", "--order", "2")
+    assert "order-3 tables of degree 2: 180 parameters, rank 180" in out
+    paper = tmp_path / "paper.toml"
+    paper.write_text(PAPER)
+    code, out, _ = cli("plan", paper, "--order", "2")
     assert code == 0 and "strength: 3" in out
     # Full tables asked: the 242 parameters of the order-3 model do not fit 128 runs.
-    code, _, err = cli("plan", ROOT / "data" / "campaign.toml", "--runs", "128",
-                       "--order3-degree", "0")
+    code, _, err = cli("plan", paper, "--order3-degree", "0")
     assert code == 2 and "below the 242 parameters" in err
 
 
@@ -75,10 +80,10 @@ BAD = [
      "duplicated levels", "heel_deg ="),
     ("unsorted levels", lambda: edit("heel_deg = [0.0, 10.0, 20.0, 30.0]", "heel_deg = [0.0, 20.0, 10.0, 30.0]"),
      "ascending", "heel_deg ="),
-    ("negative speed", lambda: edit("speed_mps = [1.0, 1.5, 2.0, 2.5]", "speed_mps = [-1.0, 1.5, 2.0, 2.5]"),
+    ("negative speed", lambda: edit(SPEEDS, "speed_mps = [-1.0, 1.5, 2.0, 2.5]"),
      "must be positive", "speed_mps ="),
-    ("budget below parameters", lambda: edit("runs = 384", "runs = 64"),
-     "below the 136 parameters", "runs = 64"),
+    ("budget below parameters", lambda: edit("runs = 512", "runs = 64"),
+     "below the 180 parameters", "runs = 64"),
     ("order-3 degree below 1", lambda: edit("order3_degree = 2", "order3_degree = 0"),
      "order3_degree must be at least 1", "order3_degree ="),
     ("unknown key", lambda: edit("seed = 1 ", "sead = 1 "), "unknown key 'sead'", "sead ="),

@@ -235,19 +235,21 @@ def smooth_function(rng, factors, cubic=0.0):
 
 def test_smooth_order_3_recovers_products_of_quadratics_exactly(default_plan):
     """The smooth model holds every order-2 table and products of quadratics in three
-    factors: fitted on the full factorial or on the default 384-run plan, it reproduces such
+    factors: fitted on the full factorial or on the default 512-run plan, it reproduces such
     a function at every level combination; a cubic in speed it cannot hold."""
+    fs = default_plan.factors
     rng = np.random.default_rng(3)
-    f = smooth_function(rng, FACTORS)
-    grid = full_grid(FACTORS)
+    f = smooth_function(rng, fs)
+    grid = full_grid(fs)
     plan_x = np.column_stack([np.asarray(fa.levels)[default_plan.codes[:, i]]
-                              for i, fa in enumerate(FACTORS)])
+                              for i, fa in enumerate(fs)])
     for x in (grid, plan_x):
-        m = fit_effects(FACTORS, x, f(x), 3, order3_degree=2)
-        assert m.n_parameters == 136 and m.rank == 136 and not m.aliased
+        m = fit_effects(fs, x, f(x), 3, order3_degree=2)
+        assert m.n_parameters == 180 and m.rank == 180 and not m.aliased
         assert m.method == "least squares" and m.order3_degree == 2
         np.testing.assert_allclose(m.predict(grid), f(grid), atol=1e-9)
     g = smooth_function(np.random.default_rng(3), FACTORS, cubic=5.0)
+    grid = full_grid(FACTORS)
     m = fit_effects(FACTORS, grid, g(grid), 3, order3_degree=2)
     assert np.max(np.abs(m.predict(grid) - g(grid))) > 1e-3
     assert np.max(np.abs(fit_effects(FACTORS, grid, g(grid), 3).predict(grid) - g(grid))) < 1e-9
@@ -255,11 +257,12 @@ def test_smooth_order_3_recovers_products_of_quadratics_exactly(default_plan):
 
 def test_smooth_order_3_keeps_symmetry_and_round_trips(default_plan):
     rng = np.random.default_rng(4)
+    fs = default_plan.factors
     plan_x = np.column_stack([np.asarray(fa.levels)[default_plan.codes[:, i]]
-                              for i, fa in enumerate(FACTORS)])
+                              for i, fa in enumerate(fs)])
     y = rng.normal(size=len(plan_x)) + plan_x[:, 1] * plan_x[:, 3]
     for sym in ("odd", "even"):
-        m = fit_effects(FACTORS, plan_x, y, 3, sym, order3_degree=2)
+        m = fit_effects(fs, plan_x, y, 3, sym, order3_degree=2)
         pts = rng.uniform([1.0, 0.0, -1.0, 0.0, 100.0], [2.5, 30.0, 2.0, 6.0, 125.0], (50, 5))
         flip = pts * [1, -1, 1, -1, 1]
         sign = -1.0 if sym == "odd" else 1.0

@@ -49,12 +49,12 @@ def test_times_fit_the_day_and_increase(sheet, default_campaign):
 
 def test_ordering_beats_random(sheet, paper_plan, default_campaign):
     assert sheet.total_h < sheet.random_total_h
-    # Attitudes are dear and speeds cheap: three times the paper's configurations cost
-    # twice its tank time.
-    assert 110 < sheet.total_h < 150
+    # Attitudes are dear and speeds cheap: four times the paper's configurations cost
+    # some two and a half times its tank time.
+    assert 130 < sheet.total_h < 180
     paper = schedule(paper_plan, default_campaign.tank, seed=1)
     assert 40 < paper.total_h < 90     # the paper's campaign: about 64 hours
-    assert sheet.total_h < 2.5 * paper.total_h
+    assert sheet.total_h < 2.7 * paper.total_h
 
 
 def test_run_time_model():

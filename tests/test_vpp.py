@@ -172,11 +172,11 @@ def test_vpp_sails_a_fitted_hull_and_flags_the_box(tmp_path, cli):
                "drag_N,side_force_N,heel_moment_Nm,yaw_moment_Nm")[0] == 0
     import json
 
-    code, out, err = cli("vpp", BOAT, "--hull", hull, "--tws", "6,16", "--twa", "40,90,170", "--json")
+    code, out, err = cli("vpp", BOAT, "--hull", hull, "--tws", "6,20", "--twa", "40,100,170", "--json")
     assert code == 0, err
     s = json.loads(out)
     assert s["hull"] == str(hull) and s["converged"] >= 4
-    # 16 kn on a beam reach: faster than the fastest tested speed (7.7 kn), so outside the box.
+    # 20 kn on a broad reach: faster than the fastest tested speed (8.4 kn), so outside the box.
     assert s["outside_tested_box"] >= 1
 
 
