@@ -11,9 +11,10 @@ tank's own error: the measured CT against the truth at the configurations it tes
 
 Plans:
 
-- the default campaign's: 256 configurations, order 3 with smooth (quadratic) order-3 tables;
-- the paper's budget: 128 configurations planned for order 2 (the order-3 model cannot be
-  estimated there: 242 or 136 parameters for 128 configurations).
+- the default campaign's: eight speeds, 512 configurations, order 3 with smooth (quadratic)
+  order-3 tables;
+- the paper's: four speeds and 128 configurations planned for order 2 (the order-3 model
+  cannot be estimated there: 242 or 136 parameters for 128 configurations).
 
 Run: python benchmarks/bench_truth.py [--seeds N]
 """
@@ -21,6 +22,7 @@ Run: python benchmarks/bench_truth.py [--seeds N]
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -77,10 +79,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     args = ap.parse_args()
     c = read_campaign(ROOT / "data" / "campaign.toml")
-    plans = [(f"default: {c.plan.runs} runs", c.plan.runs, c.plan.order, c.plan.order3_degree),
-             ("paper's budget: 128 runs", 128, 2, None)]
+    # The paper's campaign: four speeds, 128 configurations planned for order 2.
+    paper = replace(c, factors=(replace(c.factors[0], levels=(1.0, 1.5, 2.0, 2.5)),)
+                    + tuple(c.factors[1:]))
+    plans = [(f"default: {c.plan.runs} runs", c, c.plan.runs, c.plan.order, c.plan.order3_degree),
+             ("paper's: 4 speeds, 128 runs", paper, 128, 2, None)]
     rows = []
-    for label, runs, plan_order, degree in plans:
+    for label, c, runs, plan_order, degree in plans:
         plan = make_plan(c.factors, runs, plan_order, c.plan.seed, alternatives=False,
                          order3_degree=degree)
         for order in range(1, plan_order + 1):

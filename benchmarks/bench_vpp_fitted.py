@@ -1,6 +1,6 @@
 """How close the polar of the fitted hull comes to the polar of the Delft truth behind it.
 
-The chain of the default campaign: the embedded virtual-tank measurements (128-run plan),
+The chain of the default campaign: the embedded virtual-tank measurements (512-run plan),
 reduced to full scale (`carene scale`), fitted (`carene fit --order 3`, best order kept per
 response), then sailed by the VPP on the default 9 x 31 grid; the same VPP sails the Delft
 hull the virtual tank measured. Printed: the relative speed difference at the points both
@@ -59,6 +59,8 @@ def main() -> None:
         print(f"{label:22s} speed: mean {r.mean():.2f} %, median {np.median(r):.2f} %, 95th "
               f"{np.quantile(r, 0.95):.2f} %, max {r.max():.2f} %; heel mean {dh.mean():.2f}°, "
               f"leeway mean {dl.mean():.2f}°")
+    within = int((np.abs(rel[both]) <= 0.01).sum())
+    print(f"within 1 %: {within} of {int(both.sum())} points")
     print("goal (issue: the VPP): within 1 % across the default grid")
 
 

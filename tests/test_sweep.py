@@ -29,11 +29,32 @@ def test_processes_give_the_polars_one_process_gives():
     assert pooled["converged"].all()
 
 
-@pytest.mark.skipif(importlib.util.find_spec("dask") is not None, reason="dask is installed")
-def test_a_scheduler_without_dask_says_what_to_install():
+def test_a_scheduler_without_dask_says_what_to_install(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)   # as if not installed
     boat = read_boat(BOAT)
     with pytest.raises(RuntimeError, match="dask.distributed"):
         run_sweep([PolarJob("a", boat, (6.0,), (40.0,))], scheduler="tcp://127.0.0.1:8786")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("distributed") is None,
+                    reason="dask.distributed is not installed")
+def test_a_dask_cluster_gives_the_polars_one_process_gives():
+    """A live scheduler with two worker processes (dask's LocalCluster), reached by its
+    address as a remote cluster would be."""
+    from dask.distributed import LocalCluster
+
+    boat = read_boat(BOAT)
+    jobs = [PolarJob(f"job{k}", boat, (6.0, 12.0), (40.0, 90.0)) for k in range(3)]
+    local = run_sweep(jobs, workers=1)
+    done = []
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        remote = run_sweep(jobs, scheduler=cluster.scheduler_address, on_done=done.append)
+    assert sorted(done) == ["job0", "job1", "job2"]
+    assert list(remote["job"]) == list(local["job"])
+    np.testing.assert_allclose(remote["speed_kn"], local["speed_kn"], rtol=1e-9)
 
 
 def _factors():
