@@ -665,7 +665,11 @@ def fit(
     hull = FittedHull(models, scale_, lam, {c_: _UNITS.get(c_.replace("_ship", "").replace("_model", ""), "")
                                             for c_ in cols},
                       {"file": fullscale_csv.name,
-                       "sha256": hashlib.sha256(fullscale_csv.read_bytes()).hexdigest()},
+                       "sha256": hashlib.sha256(fullscale_csv.read_bytes()).hexdigest(),
+                       # What the VPP needs to carry CT beyond the tested speeds.
+                       **({"form_factor": float(pd_numeric(data["form_factor"])[0]),
+                           "lwl_m": c.model.lwl_m * (lam if scale_ == "ship" else 1.0)}
+                          if "form_factor" in data.columns else {})},
                       tables, carene.__version__)
     write_atomic(out, hull.dumps(), force)
     summary.update({"out": str(out), "runs": int(len(data)), "configurations": n_conf,
@@ -913,15 +917,16 @@ def sweep(
         replicas = bootstrap_fits(quarter, x, resp, bootstrap, seed)
         for label, boat in boat_objs:
             jobs.append(PolarJob(f"{label} | {name}", boat, tws_kn, twa_deg, fitted.models,
-                                 {"replica": 0}))
+                                 {"replica": 0}, fitted.source))
             jobs += [PolarJob(f"{label} | {name} | replica {k + 1}", boat, tws_kn, twa_deg, m,
-                              {"replica": k + 1}) for k, m in enumerate(replicas)]
+                              {"replica": k + 1}, fitted.source) for k, m in enumerate(replicas)]
     else:
         for label, boat in boat_objs:
             if not hull_objs:
                 jobs.append(PolarJob(f"{label} | delft", boat, tws_kn, twa_deg))
             for name, fitted in hull_objs:
-                jobs.append(PolarJob(f"{label} | {name}", boat, tws_kn, twa_deg, fitted.models))
+                jobs.append(PolarJob(f"{label} | {name}", boat, tws_kn, twa_deg, fitted.models,
+                                     source=fitted.source))
     with progress(as_json) as bar:
         task = bar.add_task(f"{len(jobs)} polars", total=len(jobs))
         try:

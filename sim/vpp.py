@@ -132,7 +132,9 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     squared, so that the induced drag keeps its shape near zero leeway; the values at the
     levels are the fit's. Outside the tested box the fitted model holds its edge values (clamps); below the
     slowest tested speed the forces and moments are carried down as ``V^2`` (a coefficient
-    held constant), so that the hull comes to rest with the boat. The box is returned with
+    held constant), so that the hull comes to rest with the boat; the drag coefficient is
+    carried beyond the tested speeds by friction line and residue where the hull file gives
+    the form factor (:func:`_ct_beyond_speeds`). The box is returned with
     the table so that solutions outside it can be flagged.
     """
     missing = [r for r in FITTED_RESPONSES[1:] if r not in fitted.models]
@@ -181,11 +183,51 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
               for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
     if "ct_ship" in fitted.models:
         area = no_rudder["wetted_area_m2"].to_numpy()
-        values["drag_N"] = predict("ct_ship") * 0.5 * sea.rho * v**2 * area
+        values["drag_N"] = _ct_beyond_speeds(fitted, points, predict, v, sea) \
+            * 0.5 * sea.rho * v**2 * area
     for c in _HULL_COLUMNS:
         values[c] = values[c] + (with_rudder[c] - no_rudder[c]).to_numpy()
     tested = {f.name: (f.levels[0], f.levels[-1]) for f in some.factors}
     return _hull_table("fitted", values, axes, shape, tested)
+
+
+def _ct_beyond_speeds(fitted, points: dict, predict, v: np.ndarray, sea) -> np.ndarray:
+    """The fitted CT at the table's speeds, carried beyond the tested speeds the ITTC way.
+
+    Where the hull file gives the reduction's form factor and friction length
+    (``source["form_factor"]``, ``source["lwl_m"]``), CT splits into friction,
+    ``(1 + k) CF(Re)`` by the ITTC-1957 line at every speed, and a residue. Below the slowest
+    tested speed the upright residue goes as ``Fn^4`` (Prohaska's assumption) while the
+    increment of heel and leeway over upright (induced drag, mostly) keeps its coefficient;
+    above the fastest the residue keeps its last tested value. Otherwise CT is held at its
+    edge values.
+    """
+    from carene.fits.friction import ittc1957
+
+    model = fitted.models["ct_ship"]
+    ct = predict("ct_ship")
+    source = getattr(fitted, "source", None) or {}
+    ff, lwl = source.get("form_factor"), source.get("lwl_m")
+    if ff is None or lwl is None or model.factors[0].name != "speed":
+        return ct
+    lv = np.asarray(model.factors[0].levels, float)
+    friction = lambda speed: ff * ittc1957(speed * lwl / sea.nu)  # noqa: E731
+    square = ("leeway",) if model.symmetry == "even" else ()
+    ct = ct.copy()
+    for mask, level in ((v < lv[0], lv[0]), (v > lv[-1], lv[-1])):
+        if not mask.any():
+            continue
+        at = {k: np.asarray(a)[mask] for k, a in points.items()}
+        at["speed_mps"] = np.full(int(mask.sum()), level)
+        edge = model.predict(at, square_axes=square)
+        if level == lv[0]:
+            upright = model.predict({**at, "heel_deg": 0.0 * edge, "leeway_deg": 0.0 * edge},
+                                    square_axes=square)
+            residue = (upright - friction(level)) * (v[mask] / level) ** 4 + (edge - upright)
+        else:
+            residue = edge - friction(level)
+        ct[mask] = friction(v[mask]) + residue
+    return ct
 
 
 class VPP:

@@ -42,6 +42,10 @@ def test_fit_writes_hull_and_error_tables(tmp_path, cli, fullscale):
     assert hull.models["ct_ship"].order3_degree == 2 == summary["order3_degree"]
     assert summary["parameters"] == 180
     assert len(hull.source["sha256"]) == 64
+    # What the VPP needs to carry CT beyond the tested speeds: the reduction's 1 + k and the
+    # ship's friction length.
+    assert hull.source["form_factor"] == pytest.approx(pd.read_csv(fullscale)["form_factor"][0])
+    assert hull.source["lwl_m"] == pytest.approx(2.84 * 2.5)
     assert hull.models["side_force_N_ship"].symmetry == "odd"
     # Ship-scale levels: model speeds times sqrt(lambda).
     speed = hull.models["ct_ship"].factors[0]

@@ -180,6 +180,29 @@ def test_vpp_sails_a_fitted_hull_and_flags_the_box(tmp_path, cli):
     assert s["outside_tested_box"] >= 1
 
 
+def test_fitted_polar_follows_the_truth_beyond_the_tested_speeds(tmp_path, cli):
+    """Below the slowest tested speed (4 kn of wind, running) and above the fastest (20 kn,
+    reaching) the fitted CT is carried on by the friction line and its residue: the fitted
+    hull's speed stays within 1 % of the Delft truth's (held CT alone: 1.7 % and 2.0 % off)."""
+    from carene.fits.hull import FittedHull
+    from carene.sim.boat import delft_hull, read_boat
+    from carene.sim.vpp import VPP, tabulate_delft, tabulate_fitted
+
+    full, hull = tmp_path / "full.csv", tmp_path / "hull.json"
+    campaign = ROOT / "data" / "campaign.toml"
+    assert cli("scale", campaign, ROOT / "data" / "measured.csv", "--out", full)[0] == 0
+    assert cli("fit", campaign, full, "--order", "3", "--folds", "3", "--out", hull,
+               "--responses", "ct,side_force_N,heel_moment_Nm,yaw_moment_Nm")[0] == 0
+    fitted = FittedHull.loads(hull.read_text())
+    boat = read_boat(BOAT)
+    delft = delft_hull(boat)
+    for tws, twa in ((4.0, 150.0), (20.0, 100.0)):
+        d = VPP(boat, tabulate_delft(delft, boat.mass.displacement_kg)).polar([tws], [twa])
+        f = VPP(boat, tabulate_fitted(fitted, delft, boat.mass.displacement_kg)).polar([tws], [twa])
+        assert f["converged"].all() and f["outside_tested_box"].all()
+        assert f["speed_kn"].iloc[0] == pytest.approx(d["speed_kn"].iloc[0], rel=0.01)
+
+
 def test_hull_file_of_another_schema_version(tmp_path, cli):
     path = tmp_path / "hull.json"
     path.write_text('{"schema": "carene.fitted_hull", "schema_version": 99, "responses": {}}')
