@@ -66,13 +66,16 @@ def prohaska(ct, cf, froude, reynolds=None, exponent: float = 4.0) -> ProhaskaRe
     Raises
     ------
     ValueError
-        With fewer than two points (no line can be fitted).
+        With fewer than two points, or all at one Froude number (no line can be fitted).
     """
     ct, cf, fn = (np.asarray(a, float).ravel() for a in (ct, cf, froude))
     re = np.full_like(fn, np.nan) if reynolds is None else np.asarray(reynolds, float).ravel()
     n = len(ct)
     if n < 2:
         raise ValueError(f"Prohaska needs at least two low-speed upright runs, got {n}")
+    if np.ptp(fn) <= 1e-9 * max(float(np.max(np.abs(fn))), 1.0):
+        raise ValueError(f"Prohaska needs runs at two Froude numbers or more: all {n} are at "
+                         f"Fn {fn[0]:.3f} (repeats of one speed fit no line)")
     y = ct / cf
     x = fn**exponent / cf
     a = np.column_stack([np.ones(n), x])

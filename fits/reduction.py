@@ -120,7 +120,7 @@ def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors
             r = _off_the_line(frame, coeffs, _dedicated_first(frame, prohaska_points(
                 frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
                 displacement_kg=prohaska_displacement_kg, heel_deg=h)))
-            if len(r) >= 2:
+            if len(np.unique(coeffs["froude"].to_numpy()[r])) >= 2:
                 by_heel[float(h)] = _prohaska_on(coeffs, r)
     k = pr.form_factor if form_factor is None else form_factor
     table = to_full_scale(frame, settings, k)

@@ -84,6 +84,13 @@ def test_checks_flag_nothing_in_a_perfect_tank_and_catch_gross_errors(setup):
     assert caught >= 0.85 * total and false <= 2
 
 
+def test_prohaska_refuses_repeats_of_one_speed():
+    """Eight repeats of one reference run are one point on the Prohaska plot, not a line."""
+    fn = np.full(8, 0.189)
+    with pytest.raises(ValueError, match="two Froude numbers"):
+        prohaska(np.full(8, 0.0047), np.full(8, 0.0039), fn)
+
+
 def test_sysser_1_form_factor_with_laminar_warning():
     d = pd.read_csv(io.StringIO(read_text("dsyhs_sysser01_upright_towing_resistance.csv")))
     lwl, sc = 1.6, 0.642534
