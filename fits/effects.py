@@ -11,6 +11,11 @@ linearly interpolated between them. Here:
   balanced design (an orthogonal array of strength at least twice the order, replicated
   evenly) the tables are differences of averages, computed by inclusion–exclusion over cell
   means with ``numpy.bincount`` — the paper's way — and equal the least-squares tables.
+- **Smooth order-3 tables** (``order3_degree``): each order-3 table restricted to a polynomial
+  of that degree along each of its factors (orthogonal polynomial contrasts on the level
+  values, as R's ``contr.poly``), still a table over the levels. Quadratic tables take 8
+  parameters for three 4-level factors instead of 27: what lets a campaign of a few hundred
+  runs estimate an order-3 model of five factors.
 - **Symmetry.** Drag, pitch moment and sinkage are even, side force, heel and yaw moments odd,
   in (heel, leeway) jointly. Tanks test the quarter heel >= 0, leeway >= 0; the fit mirrors
   every run to (-heel, -leeway) with the response kept (even) or negated (odd), so the tables
