@@ -429,7 +429,7 @@ def fit_effects(factors, x, y, order: int, symmetry: str = "none", method: str =
             # it exactly symmetric; only the untested quadrants are left to minimum norm.
             # (Mirroring the runs themselves lets the minimum norm of the untested quadrants
             # move the quarter's aliased split: it doubled the error at untested
-            # configurations of the default 128-run plan.)
+            # configurations of the paper's 128-run plan.)
             # The smooth order-3 restriction belongs to the quarter's fit; the symmetric model
             # through its values takes full tables, which hold it exactly.
             coef_q, spans_q, rank = _weighted_lstsq(_codes(factors, x), y, q_levels, order,
