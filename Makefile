@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_fit.py
 	$(BIN)/python benchmarks/bench_truth.py
 	$(BIN)/python benchmarks/bench_vpp.py
+	$(BIN)/python benchmarks/bench_vpp_fitted.py
 	$(BIN)/python benchmarks/bench_sim.py
 
 clean:
