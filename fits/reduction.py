@@ -68,26 +68,23 @@ def _prohaska_on(coeffs: pd.DataFrame, rows: np.ndarray) -> ProhaskaResult:
                                                             "re_model")))
 
 
-def _dedicated_first(frame: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
-    """The dedicated Prohaska runs among ``rows`` when there are four or more: a slow upright
-    run of the plan near Fn 0.2 sits where the wave resistance no longer follows Fn^4, and a
-    noisy one bends the line without being caught."""
-    dedicated = frame["change"].astype(str).str.startswith("prohaska").to_numpy()[rows]
-    return rows[dedicated] if dedicated.sum() >= 4 else rows
-
-
-def _off_the_line(frame: pd.DataFrame, coeffs: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
-    """The Prohaska points without those off the line (where there are enough to tell).
+def _line_points(frame: pd.DataFrame, coeffs: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
+    """The Prohaska points among ``rows``: the dedicated Prohaska runs when there are four or
+    more (a slow upright run of the plan near Fn 0.2 sits where the wave resistance no longer
+    follows Fn^4, and a noisy one bends the line without being caught), without those off
+    the line of the others where there are enough to tell.
 
     A dedicated Prohaska run off the line is a bad run and is flagged; a run of the plan that
-    happens to be slow and upright only leaves the Prohaska fit (the line need not hold at
-    its Froude number) and is judged by the effects check like any other.
+    happens to be slow and upright only leaves the Prohaska fit and is judged by the effects
+    check like any other.
     """
+    dedicated = frame["change"].astype(str).str.startswith("prohaska").to_numpy()[rows]
+    if dedicated.sum() >= 4:
+        rows, dedicated = rows[dedicated], dedicated[dedicated]
     if len(rows) < 4:
         return rows
     bad = prohaska_outliers(*(coeffs[k].to_numpy()[rows] for k in ("ct_model", "cf_model",
                                                                    "froude")))
-    dedicated = frame["change"].astype(str).str.startswith("prohaska").to_numpy()[rows]
     frame.loc[frame.index[rows[bad & dedicated]], "flag"] = "outlier"
     return rows[~bad]
 
@@ -108,7 +105,7 @@ def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors
     coeffs = model_coefficients(frame, settings)
     rows = prohaska_points(frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
                            displacement_kg=prohaska_displacement_kg)
-    rows = _off_the_line(frame, coeffs, _dedicated_first(frame, rows))
+    rows = _line_points(frame, coeffs, rows)
     if len(rows) < 2:
         raise ValueError(f"no low-speed upright runs for Prohaska: {len(rows)} unflagged runs "
                          f"at zero heel and leeway with Fn <= {fn_max:g}; add a [prohaska] "
@@ -117,9 +114,9 @@ def reduce_measurements(measured: pd.DataFrame, settings: ScaleSettings, factors
     by_heel = {}
     if per_heel:
         for h in sorted(frame["heel_deg"].unique()):
-            r = _off_the_line(frame, coeffs, _dedicated_first(frame, prohaska_points(
+            r = _line_points(frame, coeffs, prohaska_points(
                 frame, coeffs, fn_max=fn_max, trim_deg=prohaska_trim_deg,
-                displacement_kg=prohaska_displacement_kg, heel_deg=h)))
+                displacement_kg=prohaska_displacement_kg, heel_deg=h))
             if len(np.unique(coeffs["froude"].to_numpy()[r])) >= 2:
                 by_heel[float(h)] = _prohaska_on(coeffs, r)
     k = pr.form_factor if form_factor is None else form_factor
