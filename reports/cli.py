@@ -619,7 +619,7 @@ def fit(
                  "cannot have an effect; leave it out with --factors", str(fullscale_csv))
     n_conf = len({tuple(r) for r in codes})
     degree = _order3_degree(order3_degree, c)
-    p = n_parameters([f.n_levels for f in factors], order, degree if order >= 3 else None)
+    p = n_parameters([f.n_levels for f in factors], order, degree)
     # Whether the runs as made form an orthogonal plan of the order's strength (flagged runs
     # set aside afterwards do not change what was planned).
     try:
