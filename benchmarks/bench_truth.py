@@ -44,7 +44,7 @@ def chain(c, plan, seed: int, order: int, degree):
     """Held-out and tank errors (relative, per configuration) of one campaign run."""
     hull = DelftHull.from_particulars(c.model)
     sheet = schedule(plan, c.tank, seed=seed, reference_runs=c.plan.reference_runs,
-                     prohaska=c.prohaska).table
+                     prohaska=c.prohaska, upright_curve=c.upright_curve).table
     measured, _ = tow_run_sheet(sheet, hull, TankFaults.from_campaign(c.virtual_tank, seed))
     settings = ScaleSettings(c.model.scale, c.model.lwl_m, c.model.wetted_area_m2,
                              model_water=c.tank.water)

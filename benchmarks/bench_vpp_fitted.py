@@ -1,20 +1,24 @@
 """How close the polar of the fitted hull comes to the polar of the Delft truth behind it.
 
-The chain of the default campaign: the embedded virtual-tank measurements (512-run plan),
-reduced to full scale (`carene scale`), fitted (`carene fit --order 3`, best order kept per
-response), then sailed by the VPP on the default 9 x 31 grid; the same VPP sails the Delft
-hull the virtual tank measured. Printed: the relative speed difference at the points both
+The chain of the default campaign: the virtual-tank measurements of the 512-run plan (the
+embedded ones, or fresh ones for each tank seed with ``--seeds``), reduced to full scale
+(`carene scale`), fitted (`carene fit --order 3`, best order kept per response), then
+sailed by the VPP on the default 9 x 31 grid; the same VPP sails the Delft hull the virtual
+tank measured. Printed per data set: the relative speed difference at the points both
 converge, inside the box the hull was tested in and outside it, and the same for heel and
-leeway in degrees.
+leeway in degrees; then the same fit sailed without its upright resistance curve, which
+shows what the curve's shape between (and below) the speed levels is worth on the same data.
 
-Run: python benchmarks/bench_vpp_fitted.py
+Run: python benchmarks/bench_vpp_fitted.py [--seeds N]
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import io
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,38 +33,74 @@ TWS = np.arange(4.0, 21.0, 2.0)
 TWA = np.arange(30.0, 181.0, 5.0)
 
 
-def main() -> None:
-    boat = read_boat(ROOT / "data" / "boat.toml")
-    with tempfile.TemporaryDirectory() as d:
-        full, hull = Path(d) / "full.csv", Path(d) / "hull.json"
-        campaign = ROOT / "data" / "campaign.toml"
-        with contextlib.redirect_stdout(io.StringIO()):
-            assert carene(["scale", str(campaign), str(ROOT / "data" / "measured.csv"), "--out",
-                           str(full), "--json"]) == 0
-            assert carene(["fit", str(campaign), str(full), "--order", "3", "--out", str(hull),
-                           "--json"]) == 0
-        fitted = FittedHull.loads(hull.read_text())
-    delft = delft_hull(boat)
-    d_polar = VPP(boat, tabulate_delft(delft, boat.mass.displacement_kg)).polar(TWS, TWA)
-    f_polar = VPP(boat, tabulate_fitted(fitted, delft, boat.mass.displacement_kg)).polar(TWS, TWA)
+def fitted_hull(folder: Path, seed: int | None) -> FittedHull:
+    """The default campaign's chain into ``folder``: tank (seed given) or embedded data."""
+    campaign = ROOT / "data" / "campaign.toml"
+    measured = ROOT / "data" / "measured.csv"
+    full, hull = folder / "full.csv", folder / "hull.json"
+    with contextlib.redirect_stdout(io.StringIO()):
+        if seed is not None:
+            measured = folder / "measured.csv"
+            assert carene(["tank", str(campaign), str(ROOT / "data" / "plan.csv"), "--out",
+                           str(measured), "--seed", str(seed), "--force", "--json"]) == 0
+        assert carene(["scale", str(campaign), str(measured), "--out", str(full), "--force",
+                       "--json"]) == 0
+        assert carene(["fit", str(campaign), str(full), "--order", "3", "--out", str(hull),
+                       "--force", "--json"]) == 0
+    return FittedHull.loads(hull.read_text())
+
+
+def compare(d_polar, f_polar) -> dict:
     both = d_polar["converged"].to_numpy() & f_polar["converged"].to_numpy()
     inside = both & ~f_polar["outside_tested_box"].to_numpy()
-    outside = both & f_polar["outside_tested_box"].to_numpy()
-    rel = f_polar["speed_kn"].to_numpy() / d_polar["speed_kn"].to_numpy() - 1
-    print(f"points: {len(d_polar)}; converged: Delft {int(d_polar['converged'].sum())}, "
-          f"fitted {int(f_polar['converged'].sum())}; both {int(both.sum())}, of which "
-          f"{int(inside.sum())} inside the tested box")
-    for label, m in (("inside the tested box", inside), ("outside it", outside)):
-        if not m.any():
-            continue
-        r = np.abs(rel[m]) * 100
-        dh = np.abs(f_polar["heel_deg"].to_numpy()[m] - d_polar["heel_deg"].to_numpy()[m])
-        dl = np.abs(f_polar["leeway_deg"].to_numpy()[m] - d_polar["leeway_deg"].to_numpy()[m])
-        print(f"{label:22s} speed: mean {r.mean():.2f} %, median {np.median(r):.2f} %, 95th "
-              f"{np.quantile(r, 0.95):.2f} %, max {r.max():.2f} %; heel mean {dh.mean():.2f}°, "
-              f"leeway mean {dl.mean():.2f}°")
-    within = int((np.abs(rel[both]) <= 0.01).sum())
-    print(f"within 1 %: {within} of {int(both.sum())} points")
+    rel = np.abs(f_polar["speed_kn"].to_numpy() / d_polar["speed_kn"].to_numpy() - 1) * 100
+    dh = np.abs(f_polar["heel_deg"].to_numpy() - d_polar["heel_deg"].to_numpy())
+    dl = np.abs(f_polar["leeway_deg"].to_numpy() - d_polar["leeway_deg"].to_numpy())
+    return {"both": int(both.sum()), "inside": int(inside.sum()), "rel": rel[both],
+            "rel_in": rel[inside], "rel_out": rel[both & ~inside], "heel": dh[inside],
+            "leeway": dl[inside], "within": int((rel[both] <= 1.0).sum())}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=0,
+                    help="fresh tank data for seeds 1..N (default: the embedded data)")
+    args = ap.parse_args()
+    boat = read_boat(ROOT / "data" / "boat.toml")
+    delft = delft_hull(boat)
+    disp = boat.mass.displacement_kg
+    d_polar = VPP(boat, tabulate_delft(delft, disp)).polar(TWS, TWA)
+    print(f"points: {len(d_polar)}; Delft converged: {int(d_polar['converged'].sum())}")
+    seeds = list(range(1, args.seeds + 1)) or [None]
+    rows = []
+    for seed in seeds:
+        with tempfile.TemporaryDirectory() as d:
+            fitted = fitted_hull(Path(d), seed)
+        label = "embedded data" if seed is None else f"tank seed {seed}"
+        for curve in (True, False):
+            hull = fitted if curve else replace(fitted, upright_curve=None)
+            f_polar = VPP(boat, tabulate_fitted(hull, delft, disp)).polar(TWS, TWA)
+            c = compare(d_polar, f_polar)
+            rows.append((curve, c))
+            tag = "with its upright curve" if curve else "without the curve"
+            print(f"{label}, {tag}: fitted converged {int(f_polar['converged'].sum())}; "
+                  f"within 1 %: {c['within']} of {c['both']}")
+            for name, r in (("inside the tested box", c["rel_in"]), ("outside it", c["rel_out"])):
+                if r.size:
+                    print(f"  {name:22s} ({r.size:3d}) speed: mean {r.mean():.2f} %, median "
+                          f"{np.median(r):.2f} %, 95th {np.quantile(r, 0.95):.2f} %, max "
+                          f"{r.max():.2f} %")
+            print(f"  inside: heel mean {c['heel'].mean():.2f}°, leeway mean "
+                  f"{c['leeway'].mean():.2f}°")
+    if len(seeds) > 1:
+        for curve in (True, False):
+            cs = [c for k, c in rows if k == curve]
+            within = [c["within"] for c in cs]
+            print(f"over {len(seeds)} seeds, {'with' if curve else 'without'} the curve: within "
+                  f"1 % median {np.median(within):.0f} (min {min(within)}, max {max(within)}) "
+                  f"of {cs[0]['both']}; mean |error| median "
+                  f"{np.median([c['rel'].mean() for c in cs]):.2f} %, max |error| median "
+                  f"{np.median([c['rel'].max() for c in cs]):.2f} %")
     print("goal (issue: the VPP): within 1 % across the default grid")
 
 

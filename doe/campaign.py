@@ -18,7 +18,7 @@ from pathlib import Path
 from .errors import InputError
 from .factors import CAMPAIGN_FACTORS, Factor
 
-__all__ = ["ModelParticulars", "PlanSettings", "Tank", "Campaign", "ProhaskaRuns",
+__all__ = ["ModelParticulars", "PlanSettings", "Tank", "Campaign", "ProhaskaRuns", "UprightRuns",
            "read_campaign", "parse_campaign", "read_section", "read_input_text"]
 
 
@@ -85,15 +85,29 @@ class Tank:
 
 
 @dataclass(frozen=True)
-class ProhaskaRuns:
-    """Upright low-speed runs for the form factor (ITTC 7.5-02-02-01), added to the run sheet.
+class UprightRuns:
+    """A block of upright runs (zero heel and leeway) at one trim and displacement, over a list
+    of speeds, added to the run sheet outside the plan.
 
-    Typically 0.1 < Fn < 0.2 at zero heel and leeway, design trim and displacement.
+    Two blocks a campaign can ask for:
+
+    - ``[prohaska]``: low-speed runs for the form factor (ITTC 7.5-02-02-01), typically
+      0.1 < Fn < 0.2;
+    - ``[upright_curve]``: the upright resistance curve on a speed grid finer than the plan's
+      speed levels. The plan's tables are interpolated between their levels; the wave
+      resistance has humps and hollows between them (Fn 0.3 to 0.4 on a yacht) that only a
+      finer grid sees, and the curve gives the fitted hull their shape (see
+      :func:`carene.fits.hull.upright_curve`).
     """
 
     speeds_mps: tuple[float, ...]
     trim_deg: float = 0.0
     displacement_kg: float | None = None
+    repeats: int = 1            # passes over the speeds (the second in reverse order)
+
+
+#: The form-factor block keeps its historical name.
+ProhaskaRuns = UprightRuns
 
 
 @dataclass(frozen=True)
@@ -104,7 +118,8 @@ class Campaign:
     tank: Tank | None
     source: str = "<campaign>"
     virtual_tank: dict = field(default_factory=dict)
-    prohaska: "ProhaskaRuns | None" = None
+    prohaska: "UprightRuns | None" = None
+    upright_curve: "UprightRuns | None" = None
 
     def factor(self, name: str) -> Factor:
         return next(f for f in self.factors if f.name == name or f.column == name)
@@ -123,7 +138,8 @@ _VIRTUAL_KEYS = {"seed": int, "water_temp_C": float, "temp_day_sd_C": float,
                  "bad_run_size": float, "noise": dict}
 _NOISE_KEYS = {"drag_N": float, "side_force_N": float, "heel_moment_Nm": float,
                "pitch_moment_Nm": float, "yaw_moment_Nm": float, "sinkage_mm": float}
-_PROHASKA_KEYS = {"speeds_mps": list, "trim_deg": float, "displacement_kg": float}
+_PROHASKA_KEYS = {"speeds_mps": list, "trim_deg": float, "displacement_kg": float,
+                  "repeats": int}
 _PLAN_KEYS = {"runs": int, "order": int, "seed": int, "randomise": bool, "reference_runs": bool,
               "order3_degree": int}
 _TANK_KEYS = {"length_m": float, "carriage_acceleration_mps2": float,
@@ -230,11 +246,13 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
     except tomllib.TOMLDecodeError as e:
         m = re.search(r"line (\d+)", str(e))
         raise InputError(f"not valid TOML: {e}", source, int(m.group(1)) if m else None) from None
-    allowed = {"model", "factors", "plan", "tank", "hull", "virtual_tank", "prohaska"}
+    allowed = {"model", "factors", "plan", "tank", "hull", "virtual_tank", "prohaska",
+               "upright_curve"}
     for key in doc:
         if key not in allowed:
             raise InputError(f"unknown section or key {key!r}; expected [model], [hull], "
-                             "[factors], [plan], [tank], [prohaska], [virtual_tank]", source,
+                             "[factors], [plan], [tank], [prohaska], [upright_curve], "
+                             "[virtual_tank]", source,
                              loc.line(key) or loc.line(None, key))
     model = _section(doc, "model", _MODEL_KEYS, loc, source,
                      {"scale", "lwl_m", "wetted_area_m2", "displacement_kg"})
@@ -318,19 +336,35 @@ def parse_campaign(text: str, source: str = "<campaign>") -> Campaign:
                 if value < 0:
                     raise InputError(f"virtual_tank.noise.{key} must not be negative", source,
                                      loc.line("virtual_tank.noise", key))
-    prohaska = None
-    if "prohaska" in doc:
-        pr = _section(doc, "prohaska", _PROHASKA_KEYS, loc, source, {"speeds_mps"})
-        sp = pr["speeds_mps"]
-        if min(sp) <= 0 or len(set(sp)) != len(sp):
-            raise InputError("prohaska.speeds_mps must be distinct positive speeds", source,
-                             loc.line("prohaska", "speeds_mps"))
-        if pr.get("displacement_kg", 1.0) <= 0:
-            raise InputError("prohaska.displacement_kg must be positive", source,
-                             loc.line("prohaska", "displacement_kg"))
-        prohaska = ProhaskaRuns(tuple(sorted(sp)), pr.get("trim_deg", 0.0),
-                                pr.get("displacement_kg", particulars.displacement_kg))
-    return Campaign(particulars, tuple(factors), settings, tank, source, virtual, prohaska)
+    prohaska = _upright_runs(doc, "prohaska", loc, source, particulars.displacement_kg)
+    curve = _upright_runs(doc, "upright_curve", loc, source,
+                          prohaska.displacement_kg if prohaska else particulars.displacement_kg)
+    if curve and prohaska and curve.displacement_kg != prohaska.displacement_kg:
+        # Both blocks open the campaign in one ballast.
+        raise InputError(f"upright_curve.displacement_kg ({curve.displacement_kg:g}) must be "
+                         f"prohaska's ({prohaska.displacement_kg:g}): both blocks are run in the "
+                         "first ballast", source, loc.line("upright_curve", "displacement_kg"))
+    return Campaign(particulars, tuple(factors), settings, tank, source, virtual, prohaska,
+                    curve)
+
+
+def _upright_runs(doc, name: str, loc, source: str, displacement_kg: float):
+    """The ``[prohaska]`` or ``[upright_curve]`` block (None when absent)."""
+    if name not in doc:
+        return None
+    pr = _section(doc, name, _PROHASKA_KEYS, loc, source, {"speeds_mps"})
+    sp = pr["speeds_mps"]
+    if min(sp) <= 0 or len(set(sp)) != len(sp):
+        raise InputError(f"{name}.speeds_mps must be distinct positive speeds", source,
+                         loc.line(name, "speeds_mps"))
+    if pr.get("displacement_kg", 1.0) <= 0:
+        raise InputError(f"{name}.displacement_kg must be positive", source,
+                         loc.line(name, "displacement_kg"))
+    if pr.get("repeats", 1) < 1:
+        raise InputError(f"{name}.repeats must be at least 1, got {pr['repeats']}", source,
+                         loc.line(name, "repeats"))
+    return UprightRuns(tuple(sorted(sp)), pr.get("trim_deg", 0.0),
+                       pr.get("displacement_kg", displacement_kg), pr.get("repeats", 1))
 
 
 class _SubLocator:

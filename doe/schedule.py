@@ -27,11 +27,20 @@ from .campaign import Tank
 from .planner import Plan
 
 __all__ = ["RunSheet", "order_configurations", "run_time_s", "schedule", "RUN_SHEET_COLUMNS",
-           "validate_run_sheet"]
+           "validate_run_sheet", "EXTRA_BLOCKS", "outside_plan"]
 
 RUN_SHEET_COLUMNS = ["run", "config", "speed_mps", "heel_deg", "trim_deg", "leeway_deg",
                      "displacement_kg", "change", "start_h", "day"]
 _ATTITUDE = ["heel_deg", "trim_deg", "leeway_deg"]
+
+#: How the ``change`` column marks the runs added outside the plan, block by block.
+EXTRA_BLOCKS = ("prohaska", "upright curve")
+
+
+def outside_plan(change) -> np.ndarray:
+    """Mask of the runs outside the plan (Prohaska and upright-curve blocks) by their
+    ``change`` cells; they stand outside the plan's levels and its fit."""
+    return pd.Series(change).astype(str).str.startswith(EXTRA_BLOCKS).to_numpy()
 
 
 def run_time_s(speed_mps, tank: Tank):
@@ -203,33 +212,48 @@ def _timeline(frame: pd.DataFrame, sequence: list[tuple[int, bool]], tank: Tank,
 
 
 def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
-             reference_runs: bool = True, prohaska=None) -> RunSheet:
+             reference_runs: bool = True, prohaska=None, upright_curve=None) -> RunSheet:
     """Order a plan's configurations into a run sheet with start times and days.
 
-    ``prohaska`` (a :class:`carene.doe.campaign.ProhaskaRuns`) adds the upright low-speed runs
-    for the form factor as a block at the start, numbered after the plan's configurations,
-    in alternating speed order; their ``change`` reads ``prohaska (...)``.
+    ``prohaska`` and ``upright_curve`` (:class:`carene.doe.campaign.UprightRuns`) add blocks
+    of upright runs outside the plan: the low-speed runs for the form factor, then the upright
+    resistance curve, at the start in the first ballast, numbered after the plan's
+    configurations, each in alternating speed order (a block's repeats pass over its speeds
+    again, in reverse); their ``change`` reads ``prohaska (...)`` and ``upright curve (...)``
+    (:data:`EXTRA_BLOCKS`).
     """
     frame = pd.DataFrame(plan.values())
     frame.insert(0, "config", np.arange(1, len(frame) + 1))
     n_plan = len(frame)
     first = None
-    if prohaska is not None:
-        extra = pd.DataFrame({"speed_mps": list(prohaska.speeds_mps), "heel_deg": 0.0,
-                              "trim_deg": prohaska.trim_deg, "leeway_deg": 0.0,
-                              "displacement_kg": prohaska.displacement_kg})
-        extra.insert(0, "config", np.arange(n_plan + 1, n_plan + len(extra) + 1))
+    blocks = []                             # (label, first row, rows, repeats)
+    for label, runs in zip(EXTRA_BLOCKS, (prohaska, upright_curve)):
+        if runs is None:
+            continue
+        extra = pd.DataFrame({"speed_mps": list(runs.speeds_mps), "heel_deg": 0.0,
+                              "trim_deg": runs.trim_deg, "leeway_deg": 0.0,
+                              "displacement_kg": runs.displacement_kg})
+        start = len(frame)
+        extra.insert(0, "config", np.arange(start + 1, start + len(extra) + 1))
         frame = pd.concat([frame, extra], ignore_index=True)
-        first = prohaska.displacement_kg
+        blocks.append((label, start, len(extra), runs.repeats))
+        first = runs.displacement_kg if first is None else first
     order = order_configurations(frame.iloc[:n_plan], randomise=randomise, seed=seed,
                                  first_ballast=first)
-    # The Prohaska block in alternating order (slowest, fastest, second slowest, ...): speed
-    # changes are set-points, and a zero that drifts linearly over the block then runs across
-    # the speeds instead of along them, where it would tilt the Prohaska line.
-    n_pro = len(frame) - n_plan
-    by_speed = n_plan + np.argsort(frame["speed_mps"].to_numpy()[n_plan:], kind="stable")
-    alternating = [by_speed[(k // 2) if k % 2 == 0 else n_pro - 1 - k // 2] for k in range(n_pro)]
-    order = np.r_[np.asarray(alternating, dtype=np.int64), order]
+    # Each block in alternating order (slowest, fastest, second slowest, ...): speed changes
+    # are set-points, and a zero that drifts linearly over the block then runs across the
+    # speeds instead of along them, where it would tilt the Prohaska line.
+    head = []
+    for _, start, n, repeats in blocks:
+        by_speed = start + np.argsort(frame["speed_mps"].to_numpy()[start:start + n],
+                                      kind="stable")
+        once = [by_speed[(k // 2) if k % 2 == 0 else n - 1 - k // 2] for k in range(n)]
+        for r in range(repeats):
+            head += once if r % 2 == 0 else once[::-1]
+    order = np.r_[np.asarray(head, dtype=np.int64), order]
+    label_of = np.full(len(frame), "", dtype=object)
+    for label, start, n, _ in blocks:
+        label_of[start:start + n] = label
     refs = None
     if reference_runs:
         disp = frame["displacement_kg"].to_numpy()[:n_plan]
@@ -240,13 +264,13 @@ def schedule(plan: Plan, tank: Tank, randomise: bool = False, seed: int = 0,
     rows = [r for r, *_ in timeline]
     table = frame.iloc[rows].reset_index(drop=True)
     table.insert(0, "run", np.arange(1, len(table) + 1))
-    table["change"] = [f"prohaska ({w})" if r >= n_plan and not w.startswith("reference") else w
-                       for r, w, _, _ in timeline]
+    table["change"] = [f"{label_of[r]} ({w})" if r >= n_plan and not w.startswith("reference")
+                       else w for r, w, _, _ in timeline]
     table["start_h"] = np.round([t for *_, t, _ in timeline], 4)
     table["day"] = [d for *_, d in timeline]
     table = table[RUN_SHEET_COLUMNS]
     rng = np.random.default_rng(seed + 1)
-    rand = np.r_[np.arange(n_plan, len(frame)), rng.permutation(n_plan)]
+    rand = np.r_[np.asarray(head, dtype=np.int64), rng.permutation(n_plan)]
     _, random_h, _, _ = _timeline(frame, [(int(r), False) for r in rand], tank, refs)
     return RunSheet(table, total_h, days, random_h, counts)
 
@@ -278,8 +302,9 @@ def validate_run_sheet(frame: pd.DataFrame, factors, source: str = "<run sheet>"
             raise InputError(f"{col} is missing or not a number ({out[col].iloc[bad[0]]!r})",
                              source, int(bad[0]) + 2)
         out[col] = values
-    # Prohaska runs (marked in `change`) stand outside the plan's levels by design.
-    in_plan = ~out["change"].astype(str).str.startswith("prohaska").to_numpy()
+    # Prohaska and upright-curve runs (marked in `change`) stand outside the plan's levels by
+    # design.
+    in_plan = ~outside_plan(out["change"])
     for f in factors:
         lv = np.asarray(f.levels)
         v = out[f.column].to_numpy(float)

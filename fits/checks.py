@@ -1,6 +1,6 @@
 """The reduction's own checks: runs a tank engineer would not trust, flagged and kept.
 
-Two checks, each robust (median and MAD, so the faults they look for do not hide themselves):
+Three checks, each robust (median and MAD, so the faults they look for do not hide themselves):
 
 - **outliers against their neighbours**: the logarithm of drag is fitted over the plan's
   configurations on main effects and order-2 interactions (sum-to-zero coding) by a robust
@@ -10,6 +10,12 @@ Two checks, each robust (median and MAD, so the faults they look for do not hide
   what it can see: on the default campaign it reaches 10 % at the corners of the box, so gross
   errors are caught and subtler ones are not (the report says so). Repeated
   configurations (reference runs) are judged against their own median the same way.
+- **the upright curve against itself**: the runs of the upright resistance curve (a block
+  outside the plan, on a finer speed grid) are judged the same way against a robust
+  piecewise-linear fit of log drag in log speed (knots at every other speed); a run off it by
+  more than ``k_sigma`` robust deviations and ``min_error`` / 2 (10 %) is flagged ``outlier``.
+  The curve's humps and hollows leave that fit by a per cent or two, a gross error by tens
+  of per cent.
 - **drift of the reference runs**: the repeated reference configuration opens and closes each
   day; a reference run that strays from its configuration's median by more than ``k_sigma``
   robust deviations is flagged ``drift``, and the day-by-day change is reported.
@@ -25,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from carene.doe.properties import model_matrix
+from carene.doe.schedule import outside_plan
 
 __all__ = ["CheckReport", "check_runs", "robust_sigma"]
 
@@ -86,6 +93,16 @@ def _robust_deleted_residuals(x: np.ndarray, y: np.ndarray, usable: np.ndarray,
     return deleted, max(robust_sigma(deleted[usable & (w > 0)]), floor)
 
 
+def _hat_basis(t: np.ndarray) -> np.ndarray:
+    """Piecewise-linear basis in ``t`` with knots at every other distinct value (ends kept):
+    flexible enough for a resistance curve's humps, stiff enough that a run cannot follow
+    its own error."""
+    u = np.unique(t)
+    knots = u[::2] if len(u) % 2 else np.r_[u[:-1:2], u[-1]]
+    return np.column_stack([np.interp(t, knots, np.eye(len(knots))[j])
+                            for j in range(len(knots))])
+
+
 def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
                floor_rel: float = 0.002, min_error: float = 0.2) -> CheckReport:
     """Flag outliers and drifted reference runs in a measurement frame.
@@ -98,7 +115,7 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
     n = len(frame)
     flags = np.array([""] * n, dtype=object)
     change = frame["change"].astype(str)
-    in_plan = ~change.str.startswith("prohaska").to_numpy()
+    in_plan = ~outside_plan(change)
     is_ref = change.str.startswith("reference").to_numpy()
     drag = frame["drag_N"].to_numpy(float)
     logd = np.log(np.maximum(drag, 1e-12))
@@ -141,5 +158,11 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
     keep = prior & (np.abs(resid) <= threshold)
     out = flags.copy()
     out[rows[~keep & (flags[rows] == "")]] = "outlier"
+    curve = np.flatnonzero(change.str.startswith("upright curve").to_numpy() & (out == ""))
+    if len(curve) >= 6:
+        t = np.log(frame["speed_mps"].to_numpy(float)[curve])
+        resid, sig = _robust_deleted_residuals(_hat_basis(t), logd[curve],
+                                               np.ones(len(curve), bool), floor_rel)
+        out[curve[np.abs(resid) > max(k_sigma * sig, np.log1p(min_error / 2))]] = "outlier"
     return CheckReport(pd.Series(out, index=frame.index, name="flag"), float(sigma),
                        float(np.expm1(threshold)), pd.DataFrame(drift_rows))

@@ -8,7 +8,9 @@ sign, where a relative error means nothing), and the same figures cross-validate
 of a configuration stay in one fold), since an order-3 model on 128 runs can flatter itself.
 
 The hull file is JSON (schema ``carene.fitted_hull``, version 1): factors and their levels,
-the tables, units, scale, the source data's SHA-256 and carene's version. It loads back to
+the tables, units, scale, the source data's SHA-256 and carene's version, and (optional key
+``upright_curve``) the upright resistance curve measured on a finer speed grid than the
+plan's (:func:`upright_curve`). It loads back to
 the same predictions, and exports to a CasADi function of (speed, heel, trim, leeway,
 displacement) built from CasADi interpolants on the same grid — what the VPP and the
 simulator consume.
@@ -25,7 +27,8 @@ import pandas as pd
 from carene.doe.factors import CAMPAIGN_FACTORS, Factor
 from .effects import EffectsFit, fit_effects
 
-__all__ = ["ErrorTable", "error_table", "FittedHull", "SCHEMA", "SCHEMA_VERSION"]
+__all__ = ["ErrorTable", "error_table", "FittedHull", "SCHEMA", "SCHEMA_VERSION",
+           "upright_curve"]
 
 SCHEMA = "carene.fitted_hull"
 SCHEMA_VERSION = 1
@@ -132,6 +135,8 @@ class FittedHull:
         ``{"file": ..., "sha256": ...}`` of the data fitted.
     error_tables : dict
         Response column -> ErrorTable (as plain data once loaded).
+    upright_curve : dict or None
+        The upright resistance curve at this scale (:func:`upright_curve`), or None.
     """
 
     models: dict
@@ -141,6 +146,7 @@ class FittedHull:
     source: dict = field(default_factory=dict)
     error_tables: dict = field(default_factory=dict)
     carene_version: str = ""
+    upright_curve: dict | None = None
 
     # ------------------------------------------------------------------ prediction
     def predict(self, x, responses=None) -> pd.DataFrame:
@@ -164,9 +170,12 @@ class FittedHull:
             et = self.error_tables.get(name)
             if et is not None:
                 responses[name]["error_table"] = et.to_dict() if isinstance(et, ErrorTable) else et
-        return {"schema": SCHEMA, "schema_version": SCHEMA_VERSION,
-                "carene_version": self.carene_version, "scale": self.scale,
-                "lambda": self.lambda_, "source": self.source, "responses": responses}
+        out = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION,
+               "carene_version": self.carene_version, "scale": self.scale,
+               "lambda": self.lambda_, "source": self.source, "responses": responses}
+        if self.upright_curve is not None:
+            out["upright_curve"] = self.upright_curve
+        return out
 
     def dumps(self) -> str:
         return json.dumps(self.to_dict(), indent=1, sort_keys=False)
@@ -191,8 +200,15 @@ class FittedHull:
             units[name] = r.get("unit", "")
             if "error_table" in r:
                 tables[name] = r["error_table"]
+        curve = d.get("upright_curve")
+        if curve is not None:
+            speeds, ct = curve.get("speed_mps"), curve.get("ct")
+            if (not isinstance(speeds, list) or not isinstance(ct, list)
+                    or len(speeds) != len(ct) or len(speeds) < 2):
+                raise ValueError("upright_curve must hold lists speed_mps and ct of one length "
+                                 "(two points at least)")
         return cls(models, d["scale"], float(d["lambda"]), units, d.get("source", {}), tables,
-                   d.get("carene_version", ""))
+                   d.get("carene_version", ""), curve)
 
     @classmethod
     def loads(cls, text: str) -> "FittedHull":
@@ -227,3 +243,37 @@ class FittedHull:
             outs.append(interp(ca.vertcat(*args)))
         return ca.Function(name, syms, [ca.vertcat(*outs)],
                            [n for n, _, _ in CAMPAIGN_FACTORS], ["responses"])
+
+
+def upright_curve(frame: pd.DataFrame, scale: str = "ship") -> dict | None:
+    """The upright resistance curve of a reduced table: its unflagged ``upright curve`` runs.
+
+    A campaign's ``[upright_curve]`` block tows the hull upright on a finer speed grid than the
+    plan's speed levels. The effects tables are interpolated between their levels, and the
+    wave resistance has humps and hollows there (on the default campaign CT, interpolated
+    linearly between levels 0.047 in Fn apart, misses the truth by up to 3 % near Fn 0.31);
+    the curve keeps their shape for the VPP (:func:`carene.sim.vpp.tabulate_fitted`).
+
+    Returns ``{"speed_mps", "ct", "trim_deg", "displacement_kg", "runs"}`` at ``scale``
+    (``ct`` is ``ct_ship`` or ``ct_model``; repeated speeds averaged), or None when the table
+    has fewer than four such runs or lacks the columns.
+    """
+    suffix = "_ship" if scale == "ship" else ""
+    ct_col = "ct_ship" if scale == "ship" else "ct_model"
+    need = {"change", "flag", "speed_mps" + suffix, ct_col}
+    if not need <= set(frame.columns):
+        return None
+    flag = frame["flag"]
+    use = (frame["change"].astype(str).str.startswith("upright curve").to_numpy()
+           & (flag.isna() | (flag.astype(str) == "")).to_numpy())
+    if use.sum() < 4:
+        return None
+    runs = frame[use]
+    speed = pd.to_numeric(runs["speed_mps" + suffix]).round(9)
+    g = pd.to_numeric(runs[ct_col]).groupby(speed).mean()
+    disp_col = "displacement_kg" + suffix if "displacement_kg" + suffix in frame.columns \
+        else "displacement_kg"
+    return {"speed_mps": [float(v) for v in g.index], "ct": [float(v) for v in g.to_numpy()],
+            "trim_deg": float(pd.to_numeric(runs["trim_deg"]).iloc[0]),
+            "displacement_kg": float(pd.to_numeric(runs[disp_col]).mean()),
+            "runs": int(use.sum())}

@@ -205,9 +205,11 @@ def print_plan(plan, sheet=None) -> None:
         c = sheet.changes
         n_ref = int(sheet.table["change"].str.startswith("reference").sum())
         n_pro = int(sheet.table["change"].str.startswith("prohaska").sum())
+        n_cur = int(sheet.table["change"].str.startswith("upright curve").sum())
         console.print(f"[bold]run sheet[/bold]: {len(sheet.table)} carriage runs "
                       f"({d.runs} configurations + {n_ref} reference runs"
-                      + (f" + {n_pro} Prohaska runs" if n_pro else "") + "), "
+                      + (f" + {n_pro} Prohaska runs" if n_pro else "")
+                      + (f" + {n_cur} upright-curve runs" if n_cur else "") + "), "
                       f"{sheet.total_h:.1f} h over {sheet.days} days; "
                       f"{c['ballast']} ballast, {c['attitude']} attitude changes")
         console.print(f"ordering saves {sheet.saving_h:.1f} h against a random order "
@@ -269,7 +271,8 @@ def plan(
     if c.tank is not None:
         rnd = randomise if randomise is not None else c.plan.randomise
         sheet = schedule(p, c.tank, randomise=rnd, seed=the_seed,
-                         reference_runs=c.plan.reference_runs, prohaska=c.prohaska)
+                         reference_runs=c.plan.reference_runs, prohaska=c.prohaska,
+                         upright_curve=c.upright_curve)
     friendly = []
     if sheet is not None:
         from dataclasses import replace as dc_replace
@@ -277,7 +280,7 @@ def plan(
         for text, codes in p.tank_friendly:
             alt = schedule(dc_replace(p, codes=codes), c.tank, randomise=bool(c.plan.randomise),
                            seed=the_seed, reference_runs=c.plan.reference_runs,
-                           prohaska=c.prohaska)
+                           prohaska=c.prohaska, upright_curve=c.upright_curve)
             friendly.append({"plan": text, "total_h": round(alt.total_h, 2), "days": alt.days,
                              "saving_h": round(sheet.total_h - alt.total_h, 2)})
     if out is not None:
@@ -578,7 +581,7 @@ def fit(
     from carene.doe.properties import is_uniform, n_parameters
     from carene.doe.schedule import validate_run_sheet
     from carene.fits.effects import fit_effects, symmetry_of
-    from carene.fits.hull import FittedHull, error_table
+    from carene.fits.hull import FittedHull, error_table, upright_curve
 
     c = read_campaign(campaign)
     if order not in (1, 2, 3):
@@ -670,10 +673,12 @@ def fit(
                        **({"form_factor": float(pd_numeric(data["form_factor"])[0]),
                            "lwl_m": c.model.lwl_m * (lam if scale_ == "ship" else 1.0)}
                           if "form_factor" in data.columns else {})},
-                      tables, carene.__version__)
+                      tables, carene.__version__, upright_curve(frame, scale_))
     write_atomic(out, hull.dumps(), force)
     summary.update({"out": str(out), "runs": int(len(data)), "configurations": n_conf,
-                    "order": order, "order3_degree": degree, "parameters": p, "scale": scale_})
+                    "order": order, "order3_degree": degree, "parameters": p, "scale": scale_,
+                    "upright_curve_speeds": len(hull.upright_curve["speed_mps"])
+                    if hull.upright_curve else 0})
     if as_json:
         emit_json(summary)
         return
@@ -689,17 +694,24 @@ def fit(
         if m.aliased:
             console.print(f"  [yellow]aliased[/yellow] ({len(m.aliased)} terms, minimum-norm "
                           f"split): {', '.join(m.aliased[:8])}{' …' if len(m.aliased) > 8 else ''}")
+    if hull.upright_curve:
+        uc = hull.upright_curve
+        console.print(f"upright curve: {len(uc['speed_mps'])} speeds ({uc['runs']} unflagged runs) "
+                      "stored with the fit; the VPP takes the curve's shape between the plan's "
+                      "speed levels")
     console.print(f"wrote [bold]{out}[/bold]")
 
 
 def _fit_rows(frame, keep_flagged: bool = False):
-    """Masks of the runs of the plan (Prohaska runs out) and of those a fit takes (flagged
+    """Masks of the runs of the plan (Prohaska and upright-curve runs out) and of those a fit takes (flagged
     runs out too, unless kept; an empty flag cell reads as NaN)."""
     import numpy as np
 
+    from carene.doe.schedule import outside_plan
+
     planned = np.ones(len(frame), dtype=bool)
     if "change" in frame.columns:
-        planned &= ~frame["change"].astype(str).str.startswith("prohaska").to_numpy()
+        planned &= ~outside_plan(frame["change"])
     use = planned.copy()
     if "flag" in frame.columns and not keep_flagged:
         flag = frame["flag"]
@@ -917,16 +929,17 @@ def sweep(
         replicas = bootstrap_fits(quarter, x, resp, bootstrap, seed)
         for label, boat in boat_objs:
             jobs.append(PolarJob(f"{label} | {name}", boat, tws_kn, twa_deg, fitted.models,
-                                 {"replica": 0}, fitted.source))
+                                 {"replica": 0}, fitted.source, fitted.upright_curve))
             jobs += [PolarJob(f"{label} | {name} | replica {k + 1}", boat, tws_kn, twa_deg, m,
-                              {"replica": k + 1}, fitted.source) for k, m in enumerate(replicas)]
+                              {"replica": k + 1}, fitted.source, fitted.upright_curve)
+                     for k, m in enumerate(replicas)]
     else:
         for label, boat in boat_objs:
             if not hull_objs:
                 jobs.append(PolarJob(f"{label} | delft", boat, tws_kn, twa_deg))
             for name, fitted in hull_objs:
                 jobs.append(PolarJob(f"{label} | {name}", boat, tws_kn, twa_deg, fitted.models,
-                                     source=fitted.source))
+                                     source=fitted.source, upright_curve=fitted.upright_curve))
     with progress(as_json) as bar:
         task = bar.add_task(f"{len(jobs)} polars", total=len(jobs))
         try:

@@ -60,14 +60,18 @@ def run_sheet_timeline(table):
     fig, ax = plt.subplots(figsize=(10, 3.6))
     change = table["change"].astype(str)
     kinds = {"reference": change.str.startswith("reference"),
-             "prohaska": change.str.startswith("prohaska")}
-    test = ~(kinds["reference"] | kinds["prohaska"])
+             "prohaska": change.str.startswith("prohaska"),
+             "curve": change.str.startswith("upright curve")}
+    test = ~(kinds["reference"] | kinds["prohaska"] | kinds["curve"])
     ax.scatter(table["start_h"][test], table["speed_mps"][test], s=12, c=table["day"][test],
                cmap="tab10", label="test runs")
     ax.scatter(table["start_h"][kinds["reference"]], table["speed_mps"][kinds["reference"]],
                marker="*", s=80, c="k", label="reference runs")
     ax.scatter(table["start_h"][kinds["prohaska"]], table["speed_mps"][kinds["prohaska"]],
                marker="^", s=25, c="tab:red", label="Prohaska runs")
+    if kinds["curve"].any():
+        ax.scatter(table["start_h"][kinds["curve"]], table["speed_mps"][kinds["curve"]],
+                   marker="v", s=25, c="tab:purple", label="upright-curve runs")
     ballast = change.str.contains("ballast")
     for t in table["start_h"][ballast]:
         ax.axvline(t, color="tab:brown", lw=1, ls="--")

@@ -31,6 +31,7 @@ class PolarJob:
     models: dict | None = None      # a fitted hull's (or a replica's) models; None: Delft
     meta: dict = field(default_factory=dict)
     source: dict = field(default_factory=dict)   # the hull file's source (form factor, LWL)
+    upright_curve: dict | None = None            # the hull file's upright resistance curve
 
 
 def solve_polar(job: PolarJob) -> pd.DataFrame:
@@ -41,7 +42,8 @@ def solve_polar(job: PolarJob) -> pd.DataFrame:
     delft = delft_hull(job.boat)
     disp = job.boat.mass.displacement_kg
     table = (tabulate_delft(delft, disp) if job.models is None else
-             tabulate_fitted(SimpleNamespace(models=job.models, source=job.source), delft, disp))
+             tabulate_fitted(SimpleNamespace(models=job.models, source=job.source,
+                                             upright_curve=job.upright_curve), delft, disp))
     polar = VPP(job.boat, table).polar(list(job.tws_kn), list(job.twa_deg))
     polar.insert(0, "job", job.label)
     for k, v in job.meta.items():

@@ -38,6 +38,13 @@ __all__ = ["HullTable", "tabulate_delft", "tabulate_fitted", "VPP", "KNOT", "bes
 
 KNOT = 0.514444
 
+#: Weight of the upright resistance curve against the effects model's own upright CT at the
+#: speed levels (:func:`_curve_offset`). Inverse-variance: on the default campaign, over ten
+#: seeds of the virtual tank, the curve (two runs a speed) misses the truth by 0.38 % RMS and
+#: the model by 0.64 % (uncorrelated), which weighs the curve 0.72
+#: (``python benchmarks/bench_upright_curve.py``).
+CURVE_WEIGHT = 0.7
+
 
 @dataclass(frozen=True)
 class HullTable:
@@ -122,7 +129,9 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
 
     Drag comes from the fitted total-resistance coefficient ``ct_ship`` when the hull has it,
     as the reference paper models its drag coefficient: ``CT q S``, with the wetted area of
-    the hull's geometry at that heel. A coefficient keeps its relative accuracy over the
+    the hull's geometry at that heel; where the hull file holds an upright resistance curve,
+    upright CT is the curve's and the model gives the increments (:func:`_curve_offset`). A
+    coefficient keeps its relative accuracy over the
     whole speed range, where a fit of the drag in newtons spends its errors evenly and can
     turn negative at the slowest speeds; the fitted ``drag_N_ship`` serves otherwise.
 
@@ -130,11 +139,12 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     extended additively from the tested lines heel-only and leeway-only (see the code).
     Even responses (drag) are interpolated between the leeway levels linearly in leeway
     squared, so that the induced drag keeps its shape near zero leeway; the values at the
-    levels are the fit's. Outside the tested box the fitted model holds its edge values (clamps); below the
-    slowest tested speed the forces and moments are carried down as ``V^2`` (a coefficient
-    held constant), so that the hull comes to rest with the boat; the drag coefficient is
-    carried beyond the tested speeds by friction line and residue where the hull file gives
-    the form factor (:func:`_ct_beyond_speeds`). The box is returned with
+    levels are the fit's. Outside the tested box the fitted model holds its edge values
+    (clamps), except along speed: beyond the tested speeds the forces and moments keep their
+    coefficients (go as ``V^2``), so that the hull comes to rest with the boat and a keel's
+    lift grows with the dynamic pressure; the drag coefficient is carried beyond the tested
+    speeds by friction line and residue where the hull file gives the form factor
+    (:func:`_ct_beyond_speeds`). The box is returned with
     the table so that solutions outside it can be flagged.
     """
     missing = [r for r in FITTED_RESPONSES[1:] if r not in fitted.models]
@@ -145,9 +155,10 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     sea = sea or water(15.0, "sea")
     axes, pts, shape = _grid(speeds, heels, leeways, rudders)
     some = fitted.models.get("ct_ship") or fitted.models[FITTED_RESPONSES[0]]
-    v_min = some.factors[0].levels[0] if some.factors[0].name == "speed" else 0.0
+    speeds = some.factors[0].levels if some.factors[0].name == "speed" else (0.0, np.inf)
     v = pts["speed_mps"]
-    v_fit = np.maximum(v, v_min)
+    v_fit = np.clip(v, speeds[0], speeds[-1])
+    # Beyond the tested speeds a force or moment keeps its coefficient (goes as V^2).
     carry = (v / v_fit) ** 2
     points = {"speed_mps": v_fit, "heel_deg": pts["heel_deg"],
               "trim_deg": np.zeros_like(v), "leeway_deg": pts["leeway_deg"],
@@ -183,41 +194,101 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
               for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
     if "ct_ship" in fitted.models:
         area = no_rudder["wetted_area_m2"].to_numpy()
-        values["drag_N"] = _ct_beyond_speeds(fitted, points, predict, v, sea) \
-            * 0.5 * sea.rho * v**2 * area
+        model = fitted.models["ct_ship"]
+        source = getattr(fitted, "source", None) or {}
+        ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea) \
+            + _curve_offset(getattr(fitted, "upright_curve", None), model, source, v, sea)
+        values["drag_N"] = ct * 0.5 * sea.rho * v**2 * area
     for c in _HULL_COLUMNS:
         values[c] = values[c] + (with_rudder[c] - no_rudder[c]).to_numpy()
     tested = {f.name: (f.levels[0], f.levels[-1]) for f in some.factors}
     return _hull_table("fitted", values, axes, shape, tested)
 
 
-def _ct_beyond_speeds(fitted, points: dict, predict, v: np.ndarray, sea) -> np.ndarray:
-    """The fitted CT at the table's speeds, carried beyond the tested speeds the ITTC way.
+def _curve_pchip(curve):
+    """The upright resistance curve's CT as a monotone cubic of speed, or None."""
+    if not curve:
+        return None
+    from scipy.interpolate import PchipInterpolator
+
+    return PchipInterpolator(np.asarray(curve["speed_mps"], float),
+                             np.asarray(curve["ct"], float), extrapolate=True)
+
+
+def _curve_offset(curve, model, source: dict, v: np.ndarray, sea,
+                  weight: float = CURVE_WEIGHT) -> np.ndarray:
+    """What the upright resistance curve adds to the fitted CT at speeds ``v``.
+
+    The curve is the upright resistance measured directly, repeated, on a finer speed grid
+    than the plan's levels; the effects model gives what heel, leeway, trim and displacement
+    add to the upright resistance, as the Delft series splits a yacht's resistance. Two
+    things come from the curve:
+
+    - its shape between (and below) the speed levels, which the model's linear interpolation
+      between the levels cannot have (the wave resistance's humps and hollows);
+    - at the levels, a second estimate of the upright CT at the curve's trim and
+      displacement, next to the model's: the two are averaged with ``weight`` on the curve
+      (:data:`CURVE_WEIGHT`).
+
+    So the upright CT at the curve's condition is ``S(V) - (1 - weight) E(V)``, with ``S`` the
+    curve (monotone cubic through its points) and ``E`` its difference from the model at the
+    levels, interpolated linearly between them and held beyond; the same offset carries to
+    every heel, leeway, trim and displacement. Held above the curve's fastest speed, faded as
+    ``Fn^4`` below its slowest (a residue, as in :func:`_ct_beyond_speeds`).
+    """
+    shape = _curve_pchip(curve)
+    if shape is None or model.factors[0].name != "speed":
+        return np.zeros_like(v)
+    lo, hi = shape.x[0], shape.x[-1]
+    levels = np.asarray(model.factors[0].levels, float)
+    # the levels the curve spans (its speeds come from a table of six significant digits)
+    lv = levels[(levels >= lo * (1 - 1e-5)) & (levels <= hi * (1 + 1e-5))]
+    square = ("leeway",) if model.symmetry == "even" else ()
+
+    def upright(speed):
+        # At the curve's condition the model depends on speed alone.
+        one = np.ones(len(speed))
+        at = {"speed_mps": np.clip(speed, levels[0], levels[-1]), "heel_deg": 0.0 * one,
+              "leeway_deg": 0.0 * one, "trim_deg": curve["trim_deg"] * one,
+              "displacement_kg": curve["displacement_kg"] * one}
+        return _ct_beyond_speeds(model, source, at, model.predict(at, square_axes=square),
+                                 speed, sea)
+
+    speeds, back = np.unique(np.clip(v, lo, hi), return_inverse=True)
+    delta = shape(speeds) - upright(speeds)
+    if len(lv) and weight < 1.0:
+        delta = delta - (1.0 - weight) * np.interp(speeds, lv, shape(lv) - upright(lv))
+    delta = delta[back.ravel()].reshape(v.shape)
+    return np.where(v < lo, delta * (v / lo) ** 4, delta)
+
+
+def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.ndarray,
+                      sea) -> np.ndarray:
+    """The fitted CT (``ct``, predicted at ``points``) at speeds ``v``, carried beyond the
+    tested speeds the ITTC way.
 
     Where the hull file gives the reduction's form factor and friction length
     (``source["form_factor"]``, ``source["lwl_m"]``), CT splits into friction,
     ``(1 + k) CF(Re)`` by the ITTC-1957 line at every speed, and a residue. Below the slowest
     tested speed the upright residue goes as ``Fn^4`` (Prohaska's assumption) while the
     increment of heel and leeway over upright (induced drag, mostly) keeps its coefficient;
-    above the fastest the residue keeps its last tested value. Otherwise CT is held at its
-    edge values.
+    above the fastest the residue keeps its last tested value (an underestimate past the
+    hump: test up to the fastest speed the boat sails). Otherwise CT is held at its edge
+    values.
     """
     from carene.fits.friction import ittc1957
 
-    model = fitted.models["ct_ship"]
-    ct = predict("ct_ship")
-    source = getattr(fitted, "source", None) or {}
     ff, lwl = source.get("form_factor"), source.get("lwl_m")
     if ff is None or lwl is None or model.factors[0].name != "speed":
         return ct
     lv = np.asarray(model.factors[0].levels, float)
     friction = lambda speed: ff * ittc1957(speed * lwl / sea.nu)  # noqa: E731
     square = ("leeway",) if model.symmetry == "even" else ()
-    ct = ct.copy()
+    ct = np.array(ct, dtype=float)
     for mask, level in ((v < lv[0], lv[0]), (v > lv[-1], lv[-1])):
         if not mask.any():
             continue
-        at = {k: np.asarray(a)[mask] for k, a in points.items()}
+        at = {k: np.broadcast_to(a, v.shape)[mask] for k, a in points.items()}
         at["speed_mps"] = np.full(int(mask.sum()), level)
         edge = model.predict(at, square_axes=square)
         if level == lv[0]:

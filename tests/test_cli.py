@@ -10,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "data" / "campaign.toml").read_text()
-SPEEDS = "speed_mps = [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75]"
+SPEEDS = "speed_mps = [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0]"
 #: The paper's campaign: four speeds, 128 configurations.
 PAPER = DEFAULT.replace(SPEEDS, "speed_mps = [1.0, 1.5, 2.0, 2.5]").replace("runs = 512", "runs = 128")
 
@@ -38,10 +38,13 @@ def test_plan_writes_run_sheet_and_json(tmp_path, cli):
     assert list(sheet.columns) == ["run", "config", "speed_mps", "heel_deg", "trim_deg",
                                    "leeway_deg", "displacement_kg", "change", "start_h", "day"]
     pro = sheet["change"].str.startswith("prohaska")
-    assert sheet.loc[~pro, "config"].nunique() == 128
-    # The campaign's Prohaska runs: upright, one run each, numbered after the plan.
+    cur = sheet["change"].str.startswith("upright curve")
+    assert sheet.loc[~pro & ~cur, "config"].nunique() == 128
+    # The campaign's Prohaska runs: upright, one run each, numbered after the plan; then the
+    # upright curve's 21 speeds, twice each.
     assert sorted(sheet.loc[pro, "config"]) == list(range(129, 137))
-    assert (sheet.loc[pro, ["heel_deg", "leeway_deg"]] == 0).all().all()
+    assert sorted(set(sheet.loc[cur, "config"])) == list(range(137, 158))
+    assert (sheet.loc[pro | cur, ["heel_deg", "leeway_deg"]] == 0).all().all()
     assert summary["run_sheet"]["carriage_runs"] == len(sheet)
     # No overwrite without --force; nothing left behind by the refused write.
     before = out_csv.read_bytes()
@@ -54,7 +57,7 @@ def test_plan_human_summary(cli, tmp_path):
     code, out, _ = cli("plan", ROOT / "data" / "campaign.toml")
     assert code == 0
     assert "why this plan" in out and "ordering saves" in out
-    assert "order-3 tables of degree 2: 180 parameters, rank 180" in out
+    assert "order-3 tables of degree 2: 191 parameters, rank 191" in out
     paper = tmp_path / "paper.toml"
     paper.write_text(PAPER)
     code, out, _ = cli("plan", paper, "--order", "2")
@@ -83,7 +86,7 @@ BAD = [
     ("negative speed", lambda: edit(SPEEDS, "speed_mps = [-1.0, 1.5, 2.0, 2.5]"),
      "must be positive", "speed_mps ="),
     ("budget below parameters", lambda: edit("runs = 512", "runs = 64"),
-     "below the 180 parameters", "runs = 64"),
+     "below the 191 parameters", "runs = 64"),
     ("order-3 degree below 1", lambda: edit("order3_degree = 2", "order3_degree = 0"),
      "order3_degree must be at least 1", "order3_degree ="),
     ("unknown key", lambda: edit("seed = 1 ", "sead = 1 "), "unknown key 'sead'", "sead ="),
@@ -93,6 +96,13 @@ BAD = [
     ("not toml", lambda: edit("[plan]", "[plan"), "not valid TOML", "[plan"),
     ("speed too high for tank", lambda: edit("length_m = 140.0", "length_m = 45.0"),
      "needs", "speed_mps ="),
+    ("upright-curve repeats below 1", lambda: edit("repeats = 2", "repeats = 0"),
+     "upright_curve.repeats must be at least 1", "repeats ="),
+    ("upright curve in another ballast",
+     lambda: edit("displacement_kg = 100.0\nrepeats = 2", "displacement_kg = 125.0\nrepeats = 2"),
+     "must be prohaska's (100)", "displacement_kg = 125.0"),
+    ("upright-curve speeds repeated", lambda: edit("speeds_mps = [0.8, 0.85", "speeds_mps = [0.8, 0.8"),
+     "upright_curve.speeds_mps must be distinct", "speeds_mps = [0.8, 0.8"),
 ]
 
 

@@ -245,7 +245,7 @@ def test_smooth_order_3_recovers_products_of_quadratics_exactly(default_plan):
                               for i, fa in enumerate(fs)])
     for x in (grid, plan_x):
         m = fit_effects(fs, x, f(x), 3, order3_degree=2)
-        assert m.n_parameters == 180 and m.rank == 180 and not m.aliased
+        assert m.n_parameters == 191 and m.rank == 191 and not m.aliased
         assert m.method == "least squares" and m.order3_degree == 2
         np.testing.assert_allclose(m.predict(grid), f(grid), atol=1e-9)
     g = smooth_function(np.random.default_rng(3), FACTORS, cubic=5.0)

@@ -33,14 +33,14 @@ def test_fit_writes_hull_and_error_tables(tmp_path, cli, fullscale):
     assert list(et["in_sample"]) == ["main effects", "+ order 2", "+ order 3"]
     ins = [et["in_sample"][k]["mean |rel. error| %"] for k in et["in_sample"]]
     assert ins[0] >= ins[1] >= ins[2]
-    assert et["saturated"] == [False, False, False]     # 180 parameters, 512 configurations
+    assert et["saturated"] == [False, False, False]     # 191 parameters, 512 configurations
     hull = FittedHull.loads(out.read_text())
     assert hull.scale == "ship" and set(hull.models) == {"ct_ship", "side_force_N_ship"}
     # The file keeps the order that cross-validates best: on this plan, the smooth order 3.
     best = summary["responses"]["ct_ship"]["error_table"]["best_order"]
     assert hull.models["ct_ship"].order == best == summary["responses"]["ct_ship"]["stored_order"] == 3
     assert hull.models["ct_ship"].order3_degree == 2 == summary["order3_degree"]
-    assert summary["parameters"] == 180
+    assert summary["parameters"] == 191
     assert len(hull.source["sha256"]) == 64
     # What the VPP needs to carry CT beyond the tested speeds: the reduction's 1 + k and the
     # ship's friction length.
@@ -49,7 +49,7 @@ def test_fit_writes_hull_and_error_tables(tmp_path, cli, fullscale):
     assert hull.models["side_force_N_ship"].symmetry == "odd"
     # Ship-scale levels: model speeds times sqrt(lambda).
     speed = hull.models["ct_ship"].factors[0]
-    np.testing.assert_allclose(speed.levels, np.arange(1.0, 2.76, 0.25) * np.sqrt(2.5))
+    np.testing.assert_allclose(speed.levels, np.arange(1.0, 3.01, 0.25) * np.sqrt(2.5))
 
 
 def test_order_3_on_the_paper_budget_is_saturated_and_not_kept(tmp_path, cli):
@@ -58,7 +58,7 @@ def test_order_3_on_the_paper_budget_is_saturated_and_not_kept(tmp_path, cli):
     camp = tmp_path / "c.toml"
     text = CAMPAIGN.read_text()
     for old, new in (("runs = 512", "runs = 128"),
-                     ("[1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75]", "[1.0, 1.5, 2.0, 2.5]")):
+                     ("[1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0]", "[1.0, 1.5, 2.0, 2.5]")):
         assert old in text
         text = text.replace(old, new)
     camp.write_text(text)
@@ -98,7 +98,7 @@ BAD = [
     ("NaN", lambda f: f.assign(drag_N_ship=f["drag_N_ship"].where(f.index != 30, np.nan)),
      ["--responses", "drag_N"], "drag_N_ship is missing or not a number", True),
     ("too few runs", lambda f: f.sample(60, random_state=1), ["--responses", "drag_N", "--order", "2"],
-     "fewer than the 124 parameters", False),
+     "fewer than the 135 parameters", False),
     ("one level", lambda f: f[f["displacement_kg"] == 100.0], ["--responses", "drag_N", "--order", "1"],
      "factor displacement takes one level", False),
 ]

@@ -35,16 +35,16 @@ def test_paper_budget_plan(paper_plan):
 
 
 def test_default_campaign_plan_estimates_the_smooth_order_3_model(default_plan):
-    """512 configurations for the order-3 model with quadratic order-3 tables: 180
-    parameters (counted by hand for 8 speeds, three 4-level attitudes and 2 displacements:
-    1 + 17 main + 106 order 2 + 4·8 + 6·4 order 3), every one estimable, and the D-optimal
+    """512 configurations for the order-3 model with quadratic order-3 tables: 191
+    parameters (counted by hand for 9 speeds, three 4-level attitudes and 2 displacements:
+    1 + 18 main + 116 order 2 + 4·8 + 6·4 order 3), every one estimable, and the D-optimal
     plan kept because it predicts better than the best orthogonal candidate."""
     from carene.doe.optimal import i_criterion
     from carene.doe.properties import model_matrix
 
     d = default_plan.diagnostics
     assert default_plan.runs == 512 and d.order == 3 and d.order3_degree == 2
-    assert d.parameters == 1 + 17 + 106 + 4 * 8 + 6 * 4 == 180 and d.estimable
+    assert d.parameters == 1 + 18 + 116 + 4 * 8 + 6 * 4 == 191 and d.estimable
     assert all(a.estimable for a in d.aliases)
     assert not default_plan.orthogonal and default_plan.kind == "D-optimal"
     assert any("predicts best" in r for r in default_plan.reasons)
@@ -58,8 +58,8 @@ def test_default_campaign_plan_estimates_the_smooth_order_3_model(default_plan):
     assert i_criterion(default_plan.codes, levels, 3, 2) == pytest.approx(direct, rel=1e-9)
     # The contrasts are orthonormal over the full factorial (W = I), so by Cauchy-Schwarz on
     # the eigenvalues of X'X, trace((X'X)^-1) >= p^2 / trace(X'X).
-    np.testing.assert_allclose(g.T @ g / len(g), np.eye(180), atol=1e-9)
-    assert direct >= 180**2 / np.trace(x.T @ x) - 1e-12
+    np.testing.assert_allclose(g.T @ g / len(g), np.eye(191), atol=1e-9)
+    assert direct >= 191**2 / np.trace(x.T @ x) - 1e-12
 
 
 def test_128_runs_cannot_balance_a_three_level_factor():

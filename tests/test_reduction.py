@@ -220,3 +220,36 @@ def test_one_form_factor_per_heel(setup):
     assert set(red.by_heel) >= {0.0, 10.0}
     assert red.by_heel[0.0].form_factor == pytest.approx(TRUE_FORM_FACTOR, abs=1e-4)
     assert red.by_heel[10.0].n_points >= len(speeds)   # plus any plan run that qualifies
+
+
+def test_upright_curve_checked_and_kept(setup):
+    """The upright-curve block on a perfect tank: its humps (a few per cent between
+    neighbouring speeds) flag nothing; a gross error on one run where the curve bends most
+    (the rise after the hollow near Fn 0.31) is flagged, that run alone; the curve kept for
+    the fit averages each speed's unflagged repeats, at ship scale."""
+    from carene.fits.checks import check_runs
+    from carene.fits.hull import upright_curve
+
+    c, s, hull, sheet = setup
+    m, _ = tow_run_sheet(sheet, hull, TankFaults.perfect())
+    cur = m["change"].str.startswith("upright curve").to_numpy()
+    assert cur.sum() == 42
+    assert (check_runs(m, c.factors).flags[cur] == "").all()
+    bad = np.flatnonzero(cur & (m["speed_mps"] == 1.75).to_numpy())[0]
+    m.loc[bad, "drag_N"] *= 1.3
+    flags = check_runs(m, c.factors).flags
+    assert set(np.flatnonzero(flags != "")) == {bad}
+
+    red = reduce(c, s, m)
+    t = red.table
+    uc = upright_curve(t)
+    assert uc["runs"] == 41 and len(uc["speed_mps"]) == 21
+    lam = c.model.scale
+    assert uc["speed_mps"] == pytest.approx(np.array(c.upright_curve.speeds_mps) * lam**0.5)
+    assert uc["displacement_kg"] == pytest.approx(
+        100.0 * lam**3 * density(15.0, "sea") / density(15.0, "fresh"), rel=1e-3)
+    # A perfect tank: each speed's CT is the truth's, and the one flagged run is left out.
+    good = t[cur & (t["flag"] == "").to_numpy()]
+    expected = good.groupby("speed_mps")["ct_ship"].first().to_numpy()
+    assert uc["ct"] == pytest.approx(expected, rel=1e-9)
+    assert upright_curve(t[~cur]) is None

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from carene.doe.schedule import outside_plan
 from carene.reports import figures as F
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -108,7 +109,7 @@ def _refit(folder, c):
     from carene.fits.effects import fit_effects
 
     full = pd.read_csv(folder / "fullscale.csv", keep_default_na=False)
-    full = full[~full["change"].str.startswith("prohaska")]
+    full = full[~outside_plan(full["change"])]
     x = full[[f.column for f in c.factors]].to_numpy(float)
     return fit_effects(c.factors, x, full["side_force_N"].to_numpy(float), 2, "odd",
                        response="side_force_N")

@@ -96,3 +96,31 @@ def test_speeds_swept_within_an_attitude(default_campaign):
     setups = att[block_starts]
     diffs = np.sum(setups[1:, :3] != setups[:-1, :3], axis=1)[setups[1:, 3] == setups[:-1, 3]]
     assert np.all(diffs == 1)
+
+
+def test_upright_curve_block(default_plan, default_campaign):
+    """The upright resistance curve: its speeds twice (the second pass reversed, so that a
+    zero drifting linearly over the block cancels in each speed's mean), upright, in the
+    Prohaska runs' ballast, right after them, before the plan; off-level speeds accepted."""
+    from carene.doe.schedule import outside_plan, validate_run_sheet
+
+    c = default_campaign
+    curve = c.upright_curve
+    t = schedule(default_plan, c.tank, seed=1, prohaska=c.prohaska, upright_curve=curve).table
+    cur = t["change"].str.startswith("upright curve").to_numpy()
+    pro = t["change"].str.startswith("prohaska").to_numpy()
+    assert cur.sum() == curve.repeats * len(curve.speeds_mps) == 42
+    assert (t.loc[cur, ["heel_deg", "leeway_deg"]] == 0).all().all()
+    assert (t.loc[cur, "trim_deg"] == curve.trim_deg).all()
+    assert (t.loc[cur, "displacement_kg"] == c.prohaska.displacement_kg).all()
+    rows = np.flatnonzero(cur)
+    assert rows.min() > np.flatnonzero(pro).max()
+    assert not (~pro & ~cur & ~t["change"].str.startswith("reference").to_numpy())[:rows.max()].any()
+    speeds = t.loc[cur, "speed_mps"].to_numpy()
+    n = len(curve.speeds_mps)
+    assert np.array_equal(speeds[n:], speeds[:n][::-1])
+    assert sorted(speeds[:n]) == list(curve.speeds_mps)
+    # each repeat is the same configuration
+    assert t.loc[cur].groupby("speed_mps")["config"].nunique().eq(1).all()
+    assert np.array_equal(outside_plan(t["change"]), pro | cur)
+    validate_run_sheet(t, c.factors)      # 0.8, 1.125 m/s ... are not speed levels

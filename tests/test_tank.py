@@ -109,8 +109,8 @@ def test_temperature_changes_between_days_only(hull, sheet):
 BAD_PLANS = [
     ("missing column", lambda t: t.drop(columns=["heel_deg"]), "missing columns heel_deg", None),
     ("NaN", lambda t: t.assign(trim_deg=t["trim_deg"].where(t.index != 7)), "trim_deg is missing", 9),
-    ("level outside", lambda t: t.assign(leeway_deg=t["leeway_deg"].where(t.index != 20, 7.5)),
-     "leeway_deg = 7.5 is not a level", 22),
+    ("level outside", lambda t: t.assign(leeway_deg=t["leeway_deg"].where(t.index != 100, 7.5)),
+     "leeway_deg = 7.5 is not a level", 102),
 ]
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from carene.doe.schedule import outside_plan
 from carene.fits.effects import fit_effects
 from carene.fits.reduction import reduce_measurements
 from carene.fits.scaling import ScaleSettings, to_full_scale
@@ -29,7 +30,7 @@ def chain(default_campaign):
     red = reduce_measurements(pd.read_csv(ROOT / "data" / "measured.csv"), settings, c.factors,
                               c.prohaska.trim_deg, c.prohaska.displacement_kg)
     t = red.table
-    in_plan = ~t["change"].astype(str).str.startswith("prohaska")
+    in_plan = ~outside_plan(t["change"])
     use = in_plan & (t["flag"] == "")
     cols = [f.column for f in c.factors]
     truth = truth_on_grid(DelftHull.from_particulars(c.model), c.factors, 15.0, c.tank.water)

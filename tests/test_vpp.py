@@ -172,35 +172,113 @@ def test_vpp_sails_a_fitted_hull_and_flags_the_box(tmp_path, cli):
                "drag_N,side_force_N,heel_moment_Nm,yaw_moment_Nm")[0] == 0
     import json
 
-    code, out, err = cli("vpp", BOAT, "--hull", hull, "--tws", "6,20", "--twa", "40,100,170", "--json")
+    code, out, err = cli("vpp", BOAT, "--hull", hull, "--tws", "4,20", "--twa", "40,100,150", "--json")
     assert code == 0, err
     s = json.loads(out)
     assert s["hull"] == str(hull) and s["converged"] >= 4
-    # 20 kn on a broad reach: faster than the fastest tested speed (8.4 kn), so outside the box.
+    # 4 kn running: slower than the slowest tested speed (3.1 kn), so outside the box.
     assert s["outside_tested_box"] >= 1
 
 
-def test_fitted_polar_follows_the_truth_beyond_the_tested_speeds(tmp_path, cli):
-    """Below the slowest tested speed (4 kn of wind, running) and above the fastest (20 kn,
-    reaching) the fitted CT is carried on by the friction line and its residue: the fitted
-    hull's speed stays within 1 % of the Delft truth's (held CT alone: 1.7 % and 2.0 % off)."""
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    """The embedded measurements scaled and fitted at order 3, as `make demo` does."""
     from carene.fits.hull import FittedHull
-    from carene.sim.boat import delft_hull, read_boat
-    from carene.sim.vpp import VPP, tabulate_delft, tabulate_fitted
+    from carene.reports.cli import main
 
-    full, hull = tmp_path / "full.csv", tmp_path / "hull.json"
+    d = tmp_path_factory.mktemp("fit")
+    full, hull = d / "full.csv", d / "hull.json"
     campaign = ROOT / "data" / "campaign.toml"
-    assert cli("scale", campaign, ROOT / "data" / "measured.csv", "--out", full)[0] == 0
-    assert cli("fit", campaign, full, "--order", "3", "--folds", "3", "--out", hull,
-               "--responses", "ct,side_force_N,heel_moment_Nm,yaw_moment_Nm")[0] == 0
-    fitted = FittedHull.loads(hull.read_text())
+    assert main(["scale", str(campaign), str(ROOT / "data" / "measured.csv"), "--out", str(full),
+                 "--json"]) == 0
+    assert main(["fit", str(campaign), str(full), "--order", "3", "--folds", "3", "--out",
+                 str(hull), "--responses", "ct,side_force_N,heel_moment_Nm,yaw_moment_Nm",
+                 "--json"]) == 0
+    return FittedHull.loads(hull.read_text())
+
+
+def test_fitted_polar_follows_the_truth_beyond_the_tested_speeds(fitted):
+    """Below the slowest tested speed (4 kn of wind, running) and above the fastest (22 kn,
+    reaching) the fitted CT is carried on by the upright curve, the friction line and its
+    residue: the fitted hull's speed stays within 1 % of the Delft truth's below, and within
+    2 % above, where the residue held at its last tested value underestimates CT past the
+    hump (the tank tested up to 9.2 kn)."""
+    from carene.sim.vpp import tabulate_fitted
+
     boat = read_boat(BOAT)
     delft = delft_hull(boat)
-    for tws, twa in ((4.0, 150.0), (20.0, 100.0)):
+    for tws, twa, tol in ((4.0, 150.0, 0.01), (22.0, 100.0, 0.02)):
         d = VPP(boat, tabulate_delft(delft, boat.mass.displacement_kg)).polar([tws], [twa])
         f = VPP(boat, tabulate_fitted(fitted, delft, boat.mass.displacement_kg)).polar([tws], [twa])
         assert f["converged"].all() and f["outside_tested_box"].all()
-        assert f["speed_kn"].iloc[0] == pytest.approx(d["speed_kn"].iloc[0], rel=0.01)
+        assert f["speed_kn"].iloc[0] == pytest.approx(d["speed_kn"].iloc[0], rel=tol)
+
+
+def test_upright_curve_sets_upright_ct(fitted):
+    """By construction: at the curve's own condition (upright, its trim and displacement) CT
+    is the curve where the curve has all the weight, the model where it has none, and their
+    weighted mean at the speed levels; between the levels the curve's shape is added to the
+    model's straight line whatever the weight."""
+    from carene.fits.water import water
+    from carene.sim.vpp import CURVE_WEIGHT, _ct_beyond_speeds, _curve_offset, _curve_pchip
+
+    curve, model = fitted.upright_curve, fitted.models["ct_ship"]
+    assert curve is not None and len(curve["speed_mps"]) == 21
+    sea = water(15.0, "sea")
+    levels = np.asarray(model.factors[0].levels)
+    v = np.linspace(levels[0], levels[-1], 97)
+    one = np.ones_like(v)
+    at = {"speed_mps": v, "heel_deg": 0 * one, "leeway_deg": 0 * one,
+          "trim_deg": curve["trim_deg"] * one, "displacement_kg": curve["displacement_kg"] * one}
+    base = _ct_beyond_speeds(model, fitted.source, at, model.predict(at), v, sea)
+    shape = _curve_pchip(curve)(v)
+    ct = {w: base + _curve_offset(curve, model, fitted.source, v, sea, w) for w in (0, 0.7, 1)}
+    assert ct[1] == pytest.approx(shape, rel=1e-12)
+    on = np.isclose(v[:, None], levels[None, :], rtol=1e-9).any(axis=1)
+    assert on.sum() == len(levels)
+    assert ct[0][on] == pytest.approx(base[on], rel=1e-12)
+    assert ct[0.7][on] == pytest.approx(0.7 * shape[on] + 0.3 * base[on], rel=1e-12)
+    lin = np.interp(v, levels, _curve_pchip(curve)(levels))
+    assert ct[0] == pytest.approx(base + shape - lin, rel=1e-12)
+    assert CURVE_WEIGHT == 0.7
+
+
+def test_upright_curve_brings_the_fitted_drag_to_the_truth(fitted):
+    """Upright at the sailing displacement, between the slowest and fastest speed levels: the
+    model alone interpolates CT linearly between levels 0.047 apart in Fn and misses the
+    wave resistance's hollow near Fn 0.3 (3 % on perfect data); with the upright curve the
+    fitted drag comes closer to the truth on average and at worst."""
+    from dataclasses import replace
+
+    from carene.sim.vpp import tabulate_fitted
+
+    boat = read_boat(BOAT)
+    delft = delft_hull(boat)
+    disp = boat.mass.displacement_kg
+    truth = tabulate_delft(delft, disp).function
+    levels = fitted.models["ct_ship"].factors[0].levels
+    v = np.linspace(levels[0], levels[-1], 120)
+    err = {}
+    for name, hull in (("curve", fitted), ("model", replace(fitted, upright_curve=None))):
+        f = tabulate_fitted(hull, delft, disp).function
+        e = [float(f([x, 0.0, 0.0, 0.0])[0]) / float(truth([x, 0.0, 0.0, 0.0])[0]) - 1 for x in v]
+        err[name] = np.abs(e)
+    assert err["curve"].mean() < 0.8 * err["model"].mean()
+    assert err["curve"].max() < err["model"].max()
+    # Within 2 %: both tables hold the drag on the same grid of speeds (0.25 m/s apart at full
+    # scale), where the truth's own table is up to 1.3 % off the Delft hull between its knots.
+    assert err["curve"].max() < 0.02
+
+
+def test_hull_file_with_a_broken_upright_curve(tmp_path, cli, fitted):
+    d = fitted.to_dict()
+    d["upright_curve"]["ct"] = d["upright_curve"]["ct"][:-1]
+    path = tmp_path / "hull.json"
+    import json
+
+    path.write_text(json.dumps(d))
+    code, _, err = cli("vpp", BOAT, "--hull", path, "--tws", "10", "--twa", "45")
+    assert code == 2 and err.startswith(f"error: {path}: ") and "upright_curve" in err
 
 
 def test_hull_file_of_another_schema_version(tmp_path, cli):
