@@ -21,6 +21,7 @@ import pandas as pd
 from carene.data import read_text
 from carene.doe.campaign import read_campaign
 from carene.doe.factors import Factor
+from carene.doe.schedule import outside_plan
 from carene.fits.effects import fit_effects
 from carene.fits.hull import error_table
 from timing import timed  # benchmarks/timing.py
@@ -65,7 +66,7 @@ def uci_table():
 def main() -> None:
     c = read_campaign(ROOT / "data" / "campaign.toml")
     m = pd.read_csv(ROOT / "data" / "measured.csv")
-    m = m[~m["change"].str.startswith("prohaska")]
+    m = m[~outside_plan(m["change"])]
     x = m[[f.column for f in c.factors]].to_numpy(float)
     names = [f.name for f in c.factors]
     compare("default campaign (model-scale drag)", c.factors, x, m["drag_N"].to_numpy(), 2, 15)

@@ -11,7 +11,7 @@ tank's own error: the measured CT against the truth at the configurations it tes
 
 Plans:
 
-- the default campaign's: eight speeds, 512 configurations, order 3 with smooth (quadratic)
+- the default campaign's: nine speeds, 512 configurations, order 3 with smooth (quadratic)
   order-3 tables;
 - the paper's: four speeds and 128 configurations planned for order 2 (the order-3 model
   cannot be estimated there: 242 or 136 parameters for 128 configurations).
@@ -30,7 +30,7 @@ import pandas as pd
 
 from carene.doe.campaign import read_campaign
 from carene.doe.planner import make_plan
-from carene.doe.schedule import schedule
+from carene.doe.schedule import outside_plan, schedule
 from carene.fits.effects import fit_effects
 from carene.fits.reduction import reduce_measurements
 from carene.fits.scaling import ScaleSettings, to_full_scale
@@ -53,7 +53,7 @@ def chain(c, plan, seed: int, order: int, degree):
                               prohaska_displacement_kg=c.prohaska.displacement_kg)
     k = float(red.table["form_factor"].iloc[0])
     t = red.table
-    use = (t["flag"] == "") & ~t["change"].astype(str).str.startswith("prohaska")
+    use = (t["flag"] == "").to_numpy() & ~outside_plan(t["change"])
     cols = [f.column for f in c.factors]
     x = t.loc[use, cols].to_numpy(float)
     model = fit_effects(c.factors, x, t.loc[use, "ct_ship"].to_numpy(), order, "even",
@@ -63,7 +63,7 @@ def chain(c, plan, seed: int, order: int, degree):
     grid = truth[cols].to_numpy(float)
     ct_true = to_full_scale(truth, settings, k)["ct_ship"].to_numpy()
     key = {tuple(r): i for i, r in enumerate(grid)}
-    planned = {tuple(r) for r in t.loc[~t["change"].astype(str).str.startswith("prohaska"),
+    planned = {tuple(r) for r in t.loc[~outside_plan(t["change"]),
                                        cols].to_numpy(float)}
     held = np.array([tuple(r) not in planned for r in grid])
     model_err = model.predict(grid[held]) / ct_true[held] - 1

@@ -8,7 +8,8 @@ faults the chain runs as ``make demo`` does (tank, scale, fit of CT at order 3) 
 compared with the truth (the virtual hull towed by a perfect tank, scaled with the
 reduction's own form factor). Printed per speed level and overall: each one's RMS error,
 their correlation, and the inverse-variance weight of the curve,
-``w = (v_m - c) / (v_m + v_c - 2 c)``, that sets ``carene.sim.vpp.CURVE_WEIGHT``.
+``w = (v_m - c) / (v_m + v_c - 2 c)``, beside ``carene.sim.vpp.CURVE_WEIGHT`` (equal weights,
+which these figures are the reason for).
 
 Run: python benchmarks/bench_upright_curve.py [--seeds N]
 """

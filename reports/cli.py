@@ -697,8 +697,8 @@ def fit(
     if hull.upright_curve:
         uc = hull.upright_curve
         console.print(f"upright curve: {len(uc['speed_mps'])} speeds ({uc['runs']} unflagged runs) "
-                      "stored with the fit; the VPP takes the curve's shape between the plan's "
-                      "speed levels")
+                      "stored with the fit; the VPP takes the upright CT's shape between the "
+                      "speed levels from it, and weighs it against the model at the levels")
     console.print(f"wrote [bold]{out}[/bold]")
 
 

@@ -39,11 +39,12 @@ __all__ = ["HullTable", "tabulate_delft", "tabulate_fitted", "VPP", "KNOT", "bes
 KNOT = 0.514444
 
 #: Weight of the upright resistance curve against the effects model's own upright CT at the
-#: speed levels (:func:`_curve_offset`). Inverse-variance: on the default campaign, over ten
-#: seeds of the virtual tank, the curve (two runs a speed) misses the truth by 0.38 % RMS and
-#: the model by 0.64 % (uncorrelated), which weighs the curve 0.72
+#: speed levels (:func:`_curve_offset`): equal, two estimates of like precision. On the
+#: default campaign, over ten seeds of the virtual tank, the curve (two runs a speed) misses
+#: the truth by 0.48 % RMS and the model by 0.38 %, an inverse-variance weight of 0.41 for the
+#: curve; on the same campaign with eight speed levels, 0.38 % and 0.64 %, a weight of 0.72
 #: (``python benchmarks/bench_upright_curve.py``).
-CURVE_WEIGHT = 0.7
+CURVE_WEIGHT = 0.5
 
 
 @dataclass(frozen=True)

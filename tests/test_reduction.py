@@ -47,8 +47,9 @@ def test_prohaska_recovers_the_virtual_form_factor(setup):
     # With the tank's noise, drift and bad runs: within the stated uncertainty seed by seed
     # mostly (t with 6 degrees of freedom: 97.6 % within 3 se), and never far. The stated
     # standard error is the scatter's: a day's zero drift, the same sign over the whole block
-    # and so relatively largest at the slowest runs, is not in it (seed 1's day opens with a
-    # drift rate 2.2 standard deviations out: 6.6 se, 1.9 % low).
+    # and so relatively largest at the slowest runs, is not in it (on the run sheet with the
+    # upright curve all twelve seeds fall within 3 se, the worst at 2.7 se, 1.0 % low; on the
+    # one before it, seed 1's day opened with a drift rate 2.2 standard deviations out: 6.6 se).
     within = []
     for seed in range(12):
         m, _ = tow_run_sheet(sheet, hull, TankFaults.from_campaign(c.virtual_tank, seed))
@@ -62,7 +63,7 @@ def test_default_measurements_reduce(setup):
     c, s, hull, sheet = setup
     red = reduce(c, s, pd.read_csv(MEASURED))
     pr = red.prohaska
-    # The embedded data are seed 1's: 1.9 % low, the day's zero drift (see above).
+    # The embedded data are seed 1's: 0.6 % low (1.0 se).
     assert abs(pr.form_factor - TRUE_FORM_FACTOR) < 0.025 * TRUE_FORM_FACTOR
     truth = pd.read_csv(ROOT / "data" / "truth.csv")
     flagged = set(red.table.loc[red.table["flag"] != "", "run"])

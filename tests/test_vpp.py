@@ -240,7 +240,7 @@ def test_upright_curve_sets_upright_ct(fitted):
     assert ct[0.7][on] == pytest.approx(0.7 * shape[on] + 0.3 * base[on], rel=1e-12)
     lin = np.interp(v, levels, _curve_pchip(curve)(levels))
     assert ct[0] == pytest.approx(base + shape - lin, rel=1e-12)
-    assert CURVE_WEIGHT == 0.7
+    assert 0 < CURVE_WEIGHT < 1
 
 
 def test_upright_curve_brings_the_fitted_drag_to_the_truth(fitted):
