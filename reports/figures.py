@@ -15,7 +15,7 @@ import numpy as np
 __all__ = ["polar_diagram", "vmg_against_tws", "plan_projections", "run_sheet_timeline", "prohaska_plot", "main_effects",
            "interaction_surface", "heel_trim_at_speeds", "speed_trim_interaction",
            "residual_histograms", "predicted_vs_measured", "race_tracks", "tack_history",
-           "heel_and_leeway"]
+           "heel_and_leeway", "upright_curve_plot"]
 
 
 def _plt():
@@ -82,6 +82,36 @@ def run_sheet_timeline(table):
     ax.set_title(f"run sheet: {len(table)} runs over {table['day'].max()} days "
                  "(dashed: ballast changes)")
     ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def upright_curve_plot(hull):
+    """The upright resistance curve (ship scale) against the effects model's upright CT at the
+    speed levels, and the upright CT the VPP sails (see :func:`carene.sim.vpp._curve_offset`),
+    all at the curve's trim and displacement."""
+    from carene.fits.water import water
+    from carene.sim.vpp import CURVE_WEIGHT, _curve_offset, _curve_pchip, upright_model_ct
+
+    plt = _plt()
+    curve, model = hull.upright_curve, hull.models["ct_ship"]
+    shape = _curve_pchip(curve)
+    sea = water(15.0, "sea")
+    lv = np.asarray(model.factors[0].levels, float)
+    v = np.linspace(shape.x[0], max(shape.x[-1], lv[-1]), 300)
+    upright = lambda speed: upright_model_ct(model, hull.source, curve, speed, sea)  # noqa: E731
+    sailed = upright(v) + _curve_offset(curve, model, hull.source, v, sea)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(curve["speed_mps"], 1e3 * np.asarray(curve["ct"]), "o", ms=4,
+            label=f"upright curve ({curve['runs']} runs)")
+    ax.plot(lv, 1e3 * upright(lv), "s", mfc="none", label="effects model at the speed levels")
+    ax.plot(v, 1e3 * upright(v), ":", color="grey", lw=1, label="effects model, interpolated")
+    ax.plot(v, 1e3 * sailed, "-", lw=1.2,
+            label=f"what the VPP sails (curve weight {CURVE_WEIGHT:g} at the levels)")
+    ax.set_xlabel("ship speed (m/s)")
+    ax.set_ylabel(r"$C_T \times 10^3$")
+    ax.set_title(f"Upright CT at trim {curve['trim_deg']:g}°, {curve['displacement_kg']:.0f} kg")
+    ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 

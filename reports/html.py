@@ -205,6 +205,12 @@ def build_report(folder) -> tuple[str, dict]:
                 parts.append(_img(F.heel_trim_at_speeds(model), f"{resp} heel and trim"))
                 parts.append(_img(F.speed_trim_interaction(model), f"{resp} speed and trim"))
                 n_fig += 2
+        if hull.upright_curve and "ct_ship" in hull.models:
+            parts.append("<h3>Upright resistance curve</h3><p class=note>measured on a finer "
+                         "speed grid than the plan's levels; the VPP takes the upright CT's "
+                         "shape from it and averages it with the model at the levels</p>")
+            parts.append(_img(F.upright_curve_plot(hull), "upright resistance curve"))
+            n_fig += 1
     else:
         parts.append("<p class=note>No fitted hull in this folder.</p>")
 

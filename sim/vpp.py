@@ -34,7 +34,7 @@ from .aero import sail_forces
 from .hydrostatics import righting_arm
 
 __all__ = ["HullTable", "tabulate_delft", "tabulate_fitted", "VPP", "KNOT", "best_vmg",
-           "polar_table"]
+           "polar_table", "upright_model_ct", "CURVE_WEIGHT"]
 
 KNOT = 0.514444
 
@@ -216,6 +216,20 @@ def _curve_pchip(curve):
                              np.asarray(curve["ct"], float), extrapolate=True)
 
 
+def upright_model_ct(model, source: dict, curve: dict, speed_mps, sea) -> np.ndarray:
+    """The effects model's upright CT at the curve's trim and displacement, at ``speed_mps``
+    (carried beyond the tested speeds as :func:`_ct_beyond_speeds` does)."""
+    speed = np.atleast_1d(np.asarray(speed_mps, float))
+    levels = model.factors[0].levels
+    one = np.ones(len(speed))
+    at = {"speed_mps": np.clip(speed, levels[0], levels[-1]), "heel_deg": 0.0 * one,
+          "leeway_deg": 0.0 * one, "trim_deg": curve["trim_deg"] * one,
+          "displacement_kg": curve["displacement_kg"] * one}
+    square = ("leeway",) if model.symmetry == "even" else ()
+    return _ct_beyond_speeds(model, source, at, model.predict(at, square_axes=square), speed,
+                             sea)
+
+
 def _curve_offset(curve, model, source: dict, v: np.ndarray, sea,
                   weight: float = CURVE_WEIGHT) -> np.ndarray:
     """What the upright resistance curve adds to the fitted CT at speeds ``v``.
@@ -244,17 +258,7 @@ def _curve_offset(curve, model, source: dict, v: np.ndarray, sea,
     levels = np.asarray(model.factors[0].levels, float)
     # the levels the curve spans (its speeds come from a table of six significant digits)
     lv = levels[(levels >= lo * (1 - 1e-5)) & (levels <= hi * (1 + 1e-5))]
-    square = ("leeway",) if model.symmetry == "even" else ()
-
-    def upright(speed):
-        # At the curve's condition the model depends on speed alone.
-        one = np.ones(len(speed))
-        at = {"speed_mps": np.clip(speed, levels[0], levels[-1]), "heel_deg": 0.0 * one,
-              "leeway_deg": 0.0 * one, "trim_deg": curve["trim_deg"] * one,
-              "displacement_kg": curve["displacement_kg"] * one}
-        return _ct_beyond_speeds(model, source, at, model.predict(at, square_axes=square),
-                                 speed, sea)
-
+    upright = lambda speed: upright_model_ct(model, source, curve, speed, sea)  # noqa: E731
     speeds, back = np.unique(np.clip(v, lo, hi), return_inverse=True)
     delta = shape(speeds) - upright(speeds)
     if len(lv) and weight < 1.0:

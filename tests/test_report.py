@@ -79,6 +79,7 @@ def test_every_figure_renders(folder, tmp_path, default_plan, default_campaign):
         "polar": F.polar_diagram(_polar()),
         "vmg": F.vmg_against_tws(_best()),
         "heel_leeway": F.heel_and_leeway(_polar()),
+        "upright_curve": F.upright_curve_plot(hull),
     }
     from carene.sim.race import windward_lead_from_tracks
 
