@@ -202,11 +202,7 @@ class FittedHull:
                 tables[name] = r["error_table"]
         curve = d.get("upright_curve")
         if curve is not None:
-            speeds, ct = curve.get("speed_mps"), curve.get("ct")
-            if (not isinstance(speeds, list) or not isinstance(ct, list)
-                    or len(speeds) != len(ct) or len(speeds) < 2):
-                raise ValueError("upright_curve must hold lists speed_mps and ct of one length "
-                                 "(two points at least)")
+            _check_curve(curve)
         return cls(models, d["scale"], float(d["lambda"]), units, d.get("source", {}), tables,
                    d.get("carene_version", ""), curve)
 
@@ -243,6 +239,22 @@ class FittedHull:
             outs.append(interp(ca.vertcat(*args)))
         return ca.Function(name, syms, [ca.vertcat(*outs)],
                            [n for n, _, _ in CAMPAIGN_FACTORS], ["responses"])
+
+
+def _check_curve(curve) -> None:
+    """A hull file's ``upright_curve``: what the VPP reads from it, or ValueError."""
+    def numbers(x):
+        return isinstance(x, list) and all(isinstance(v, (int, float)) for v in x)
+
+    speeds, ct = (curve.get(k) if isinstance(curve, dict) else None for k in ("speed_mps", "ct"))
+    if not (numbers(speeds) and numbers(ct) and len(speeds) == len(ct) >= 2):
+        raise ValueError("upright_curve must hold lists speed_mps and ct of numbers, of one "
+                         "length (two points at least)")
+    if not all(0 < a < b for a, b in zip(speeds, speeds[1:])):
+        raise ValueError("upright_curve.speed_mps must be positive and increasing")
+    for key in ("trim_deg", "displacement_kg"):
+        if not isinstance(curve.get(key), (int, float)):
+            raise ValueError(f"upright_curve lacks {key} (a number)")
 
 
 def upright_curve(frame: pd.DataFrame, scale: str = "ship") -> dict | None:

@@ -131,7 +131,8 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     Drag comes from the fitted total-resistance coefficient ``ct_ship`` when the hull has it,
     as the reference paper models its drag coefficient: ``CT q S``, with the wetted area of
     the hull's geometry at that heel; where the hull file holds an upright resistance curve,
-    upright CT is the curve's and the model gives the increments (:func:`_curve_offset`). A
+    upright CT takes the curve's shape between the speed levels and the mean of curve and
+    model at them, and the model gives the increments (:func:`_curve_offset`). A
     coefficient keeps its relative accuracy over the
     whole speed range, where a fit of the drag in newtons spends its errors evenly and can
     turn negative at the slowest speeds; the fitted ``drag_N_ship`` serves otherwise.
@@ -156,9 +157,9 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     sea = sea or water(15.0, "sea")
     axes, pts, shape = _grid(speeds, heels, leeways, rudders)
     some = fitted.models.get("ct_ship") or fitted.models[FITTED_RESPONSES[0]]
-    speeds = some.factors[0].levels if some.factors[0].name == "speed" else (0.0, np.inf)
+    tested_speeds = some.factors[0].levels if some.factors[0].name == "speed" else (0.0, np.inf)
     v = pts["speed_mps"]
-    v_fit = np.clip(v, speeds[0], speeds[-1])
+    v_fit = np.clip(v, tested_speeds[0], tested_speeds[-1])
     # Beyond the tested speeds a force or moment keeps its coefficient (goes as V^2).
     carry = (v / v_fit) ** 2
     points = {"speed_mps": v_fit, "heel_deg": pts["heel_deg"],

@@ -270,15 +270,23 @@ def test_upright_curve_brings_the_fitted_drag_to_the_truth(fitted):
     assert err["curve"].max() < 0.02
 
 
-def test_hull_file_with_a_broken_upright_curve(tmp_path, cli, fitted):
-    d = fitted.to_dict()
-    d["upright_curve"]["ct"] = d["upright_curve"]["ct"][:-1]
-    path = tmp_path / "hull.json"
+@pytest.mark.parametrize("spoil", [
+    lambda c: c.update(ct=c["ct"][:-1]),
+    lambda c: c.update(speed_mps=c["speed_mps"][::-1]),
+    lambda c: c.update(ct=["x"] * len(c["ct"])),
+    lambda c: c.pop("displacement_kg"),
+], ids=["lengths", "order", "not numbers", "no displacement"])
+def test_hull_file_with_a_broken_upright_curve(tmp_path, cli, fitted, spoil):
+    import copy
     import json
 
+    d = copy.deepcopy(fitted.to_dict())
+    spoil(d["upright_curve"])
+    path = tmp_path / "hull.json"
     path.write_text(json.dumps(d))
     code, _, err = cli("vpp", BOAT, "--hull", path, "--tws", "10", "--twa", "45")
     assert code == 2 and err.startswith(f"error: {path}: ") and "upright_curve" in err
+    assert err.count("\n") == 1
 
 
 def test_hull_file_of_another_schema_version(tmp_path, cli):
