@@ -3,7 +3,9 @@
 Least squares on ``CT/CF = (1 + k) + c Fn^n / CF`` (n = 4), over the upright runs at low Froude
 number (about 0.1 < Fn < 0.2). The intercept is the form factor ``1 + k``, reported with its
 standard error, the points used and what the data cannot support: fewer than four points,
-``CT/CF < 1`` (laminar flow at low Reynolds number: the line does not apply), a poor fit, a
+``CT/CF < 1`` (laminar flow at low Reynolds number: the line does not apply), a form factor
+uncertain by more than 1 % (one standard error; the slope's share of the scatter, R^2, is
+reported but not judged: at Fn < 0.15 the wave term is small and R^2 low on good data), a
 negative slope or ``1 + k < 1``.
 """
 
@@ -60,6 +62,11 @@ class ProhaskaResult:
         return "\n".join([text] + [f"warning: {w}" for w in self.warnings])
 
 
+#: Relative standard error of 1 + k above which the form factor is called uncertain: 1 % of
+#: 1 + k moves the full-scale CT by about half a per cent at the default campaign's speeds.
+UNCERTAIN = 0.01
+
+
 def prohaska(ct, cf, froude, reynolds=None, exponent: float = 4.0) -> ProhaskaResult:
     """Fit the form factor to the given low-speed points.
 
@@ -108,8 +115,10 @@ def prohaska(ct, cf, froude, reynolds=None, exponent: float = 4.0) -> ProhaskaRe
                         "wave-making cannot do")
     if coef[0] < 1.0:
         warnings.append(f"1 + k = {coef[0]:.3f} below 1: no form drag is negative")
-    if n >= 3 and r2 < 0.9:
-        warnings.append(f"poor fit: R^2 = {r2:.3f}")
+    if n >= 3 and se[0] > UNCERTAIN * abs(coef[0]):
+        warnings.append(f"uncertain: 1 + k = {coef[0]:.4f} ± {se[0]:.4f} (one standard error, "
+                        f"over {100 * UNCERTAIN:.0f} %): the low-speed runs scatter widely about "
+                        "the line; more of them, or repeats, would narrow it")
     return ProhaskaResult(float(coef[0]), float(se[0]), float(coef[1]), float(se[1]), n, fn, re,
                           y, x, float(r2), tuple(warnings))
 

@@ -85,6 +85,21 @@ def test_checks_flag_nothing_in_a_perfect_tank_and_catch_gross_errors(setup):
     assert caught >= 0.85 * total and false <= 2
 
 
+def test_prohaska_warns_when_the_form_factor_is_uncertain():
+    """A line through scattered points: 1 + k uncertain by more than 1 % is said so; the same
+    line without the scatter is not (whatever its R^2: a flat line of small slope has a low
+    R^2 on good data, which is no fault)."""
+    fn = np.linspace(0.08, 0.14, 8)
+    cf = ittc1957(fn * np.sqrt(GRAVITY * 2.84) * 2.84 / 1.14e-6)
+    line = 1.08 + 0.3 * fn**4 / cf
+    wobble = np.array([1, -1, 1, -1, -1, 1, -1, 1]) * 0.04
+    noisy = prohaska((line + wobble) * cf, cf, fn)
+    assert noisy.form_factor_se > 0.01 * noisy.form_factor
+    assert any(w.startswith("uncertain: 1 + k") for w in noisy.warnings)
+    fine = prohaska((line + wobble / 4) * cf, cf, fn)
+    assert fine.r2 < 0.9 and not fine.warnings
+
+
 def test_prohaska_refuses_repeats_of_one_speed():
     """Eight repeats of one reference run are one point on the Prohaska plot, not a line."""
     fn = np.full(8, 0.189)
