@@ -17,18 +17,15 @@ Run: python benchmarks/bench_upright_curve.py [--seeds N]
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from bench_vpp_fitted import fitted_hull  # benchmarks/bench_vpp_fitted.py
 from carene.doe.campaign import read_campaign
-from carene.fits.hull import FittedHull
 from carene.fits.scaling import ScaleSettings, to_full_scale
-from carene.reports.cli import main as carene
 from carene.sim.delft import DelftHull
 from carene.sim.tank import TankFaults, tow_run_sheet
 from carene.sim.vpp import CURVE_WEIGHT, _curve_pchip
@@ -38,17 +35,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def errors(c, seed: int) -> pd.DataFrame:
     """Relative errors of the curve and of the model at the speed levels, one seed."""
-    campaign = ROOT / "data" / "campaign.toml"
-    with tempfile.TemporaryDirectory() as d, contextlib.redirect_stdout(io.StringIO()):
-        d = Path(d)
-        assert carene(["tank", str(campaign), str(ROOT / "data" / "plan.csv"), "--out",
-                       str(d / "m.csv"), "--seed", str(seed), "--json"]) == 0
-        assert carene(["scale", str(campaign), str(d / "m.csv"), "--out", str(d / "f.csv"),
-                       "--json"]) == 0
-        assert carene(["fit", str(campaign), str(d / "f.csv"), "--order", "3", "--folds", "2",
-                       "--responses", "ct", "--out", str(d / "h.json"), "--json"]) == 0
-        fitted = FittedHull.loads((d / "h.json").read_text())
-        k = float(pd.read_csv(d / "f.csv")["form_factor"].iloc[0])
+    with tempfile.TemporaryDirectory() as d:
+        fitted = fitted_hull(Path(d), seed, ("--folds", "2", "--responses", "ct"))
+        k = float(pd.read_csv(Path(d) / "full.csv")["form_factor"].iloc[0])
     lv = np.asarray(c.factors[0].levels, float)
     n = len(lv)
     sheet = pd.DataFrame({"run": range(1, n + 1), "config": range(1, n + 1), "speed_mps": lv,

@@ -33,8 +33,9 @@ TWS = np.arange(4.0, 21.0, 2.0)
 TWA = np.arange(30.0, 181.0, 5.0)
 
 
-def fitted_hull(folder: Path, seed: int | None) -> FittedHull:
-    """The default campaign's chain into ``folder``: tank (seed given) or embedded data."""
+def fitted_hull(folder: Path, seed: int | None, fit_options=()) -> FittedHull:
+    """The default campaign's chain into ``folder``: tank (seed given) or embedded data,
+    scale, fit at order 3 (with ``fit_options`` added)."""
     campaign = ROOT / "data" / "campaign.toml"
     measured = ROOT / "data" / "measured.csv"
     full, hull = folder / "full.csv", folder / "hull.json"
@@ -46,7 +47,7 @@ def fitted_hull(folder: Path, seed: int | None) -> FittedHull:
         assert carene(["scale", str(campaign), str(measured), "--out", str(full), "--force",
                        "--json"]) == 0
         assert carene(["fit", str(campaign), str(full), "--order", "3", "--out", str(hull),
-                       "--force", "--json"]) == 0
+                       "--force", "--json", *fit_options]) == 0
     return FittedHull.loads(hull.read_text())
 
 
