@@ -27,7 +27,9 @@
   off the wind its answers are the regression's ends, not a prediction.
 
 Written with ``casadi`` operations so that the same code serves numbers and the VPP's exact
-derivatives; the coefficient tables become CasADi interpolants (cubic B-splines in AWA).
+derivatives; the coefficient tables become piecewise polynomials in AWA written in the same
+operations (:mod:`carene.sim.piecewise`), not interpolant calls, which the VPP's Jacobian
+would pay for at every evaluation.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ import io
 from functools import lru_cache
 
 import numpy as np
+
+from .piecewise import PiecewisePolynomial
 
 __all__ = ["RHO_AIR", "apparent_wind", "sail_tables", "sail_forces", "myers_lift_coefficient",
            "MYERS_DRAG_ANGLE_DEG"]
@@ -67,20 +71,18 @@ def _read(name):
 
 @lru_cache(maxsize=None)
 def sail_tables(table: str = "high"):
-    """CasADi interpolants (AWA in degrees) of CL and CD for "main" and "jib", and kheff."""
-    import casadi as cs
-
+    """The ORC tables as curves in AWA (degrees): ``main`` and ``jib`` give ``(CL, CD)``
+    (not-a-knot cubic splines through the table), ``kheff`` the effective height factor
+    (linear between its points), each a :class:`~carene.sim.piecewise.PiecewisePolynomial`."""
     t = _read("orc_sail_coefficients_from_python_vpp.csv")
     out = {}
     for sail in ("main", "jib"):
         s = t[(t["sail"] == sail) & (t["table"] == table)].sort_values("awa_deg")
-        awa = s["awa_deg"].to_numpy(float).tolist()
-        out[f"{sail}_cl"] = cs.interpolant(f"{sail}_cl", "bspline", [awa], s["cl"].tolist())
-        out[f"{sail}_cd"] = cs.interpolant(f"{sail}_cd", "bspline", [awa], s["cd"].tolist())
+        out[sail] = PiecewisePolynomial.interpolating(
+            s["awa_deg"].to_numpy(float), s[["cl", "cd"]].to_numpy(float), degree=3)
         out[f"{sail}_kp"] = float(s["kp"].iloc[0])
     k = _read("orc_effective_height_factor_from_python_vpp.csv")
-    out["kheff"] = cs.interpolant("kheff", "linear", [k["awa_deg"].tolist()], k["kheff"].tolist())
-    out["kheff_max_awa"] = float(k["awa_deg"].max())
+    out["kheff"] = PiecewisePolynomial.interpolating(k["awa_deg"], k[["kheff"]], degree=1)
     return out
 
 
@@ -102,10 +104,10 @@ def sail_forces(sails, tws, twa_rad, speed, heel_rad, reef, flat, ca):
     a_main = sails.main_area_m2 * reef**2
     a_jib = sails.jib_area_m2 * reef**2
     area = a_main + a_jib
-    cl = (tab["main_cl"](awa_deg) * a_main + tab["jib_cl"](awa_deg) * a_jib) / area * flat
-    cd0 = (tab["main_cd"](awa_deg) * a_main + tab["jib_cd"](awa_deg) * a_jib) / area
-    awa_k = ca.fmin(awa_deg, tab["kheff_max_awa"])
-    h_eff = tab["kheff"](awa_k) * sails.mast_height_m * reef
+    (main_cl, main_cd), (jib_cl, jib_cd) = tab["main"](awa_deg, ca), tab["jib"](awa_deg, ca)
+    cl = (main_cl * a_main + jib_cl * a_jib) / area * flat
+    cd0 = (main_cd * a_main + jib_cd * a_jib) / area
+    h_eff = tab["kheff"](awa_deg, ca)[0] * sails.mast_height_m * reef
     cd = cd0 + cl**2 * area / (np.pi * h_eff**2)
     q = 0.5 * RHO_AIR * aws_e**2
     lift, drag = q * area * cl, q * area * cd

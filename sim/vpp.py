@@ -321,22 +321,29 @@ class VPP:
 
         self.boat, self.hull = boat, hull
         s = boat.sails
+        # The sails and the righting moment are scalar expressions (SX) of the unknowns and
+        # of the hull's four forces; the hull table joins them in an MX graph, so that each
+        # Jacobian calls the table's own derivative once (as a call node inside SX it was
+        # differentiated direction by direction: 60 % of a point's time).
         x = ca.SX.sym("x", 7)       # V, heel, leeway, rudder (deg), reef, flat, crew (0..1)
         p = ca.SX.sym("p", 2)       # TWS (m/s), TWA (rad)
+        hyd = ca.SX.sym("hull", 4)  # drag, side force, heel moment, yaw moment of the hull
         v, heel, lee, rud, reef, flat, crew = (x[i] for i in range(7))
         heel_rad = heel * np.pi / 180.0
-        hyd = hull(ca.vertcat(v, heel, lee, rud))
         aero = sail_forces(s, p[0], p[1], v, heel_rad, reef, flat, ca)
         m = boat.mass
         rm = m.displacement_kg * GRAVITY * righting_arm(boat, heel_rad, ca) \
             + crew * m.crew_mass_kg * GRAVITY * m.crew_arm_m * ca.cos(heel_rad)
         self.force_scale = m.displacement_kg * GRAVITY / 10.0
-        g = ca.vertcat(aero["drive_N"] - hyd[0],
-                       aero["side_N"] - hyd[1],
-                       aero["heel_moment_Nm"] + hyd[2] - rm,
-                       aero["yaw_moment_Nm"] + hyd[3]) / self.force_scale
+        balances = ca.Function("balances", [x, p, hyd], [ca.vertcat(
+            aero["drive_N"] - hyd[0],
+            aero["side_N"] - hyd[1],
+            aero["heel_moment_Nm"] + hyd[2] - rm,
+            aero["yaw_moment_Nm"] + hyd[3]) / self.force_scale])
         self._aero = ca.Function("aero", [x, p], [aero["awa"], aero["aws"]])
-        self._nlp = {"x": x, "p": p, "f": -v, "g": g}
+        xm, pm = ca.MX.sym("x", 7), ca.MX.sym("p", 2)
+        g = balances(xm, pm, hull.function(xm[:4]))
+        self._nlp = {"x": xm, "p": pm, "f": -xm[0], "g": g}
         # SQP (CasADi's sqpmethod, qrqp subproblems, BFGS Hessian) first: a point costs well
         # under a millisecond of overhead; IPOPT, slower to build and to call, is the
         # fallback where SQP does not converge. Both report their own status.

@@ -1,0 +1,74 @@
+"""Piecewise polynomials of one variable, written in CasADi's scalar operations.
+
+The sail coefficient tables are curves in the apparent wind angle. As CasADi interpolants
+they are call nodes inside the VPP's scalar (SX) graph, and every evaluation of its Jacobian
+pays for one call per table and direction: measured, the five sail tables cost four times
+the rest of the sail model. The same curves written as nested ``if_else`` of local
+polynomials are plain scalar operations, differentiated and evaluated with the rest.
+
+The interpolating cubic is scipy's not-a-knot spline, the construction CasADi's "bspline"
+interpolant uses (the two agree to 1e-15 inside the table); outside the table the curve is
+held at its end values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PiecewisePolynomial"]
+
+
+@dataclass(frozen=True)
+class PiecewisePolynomial:
+    """Vector-valued piecewise polynomial ``x -> (y_1, ..., y_m)``.
+
+    Parameters
+    ----------
+    breaks : tuple of float
+        Increasing breakpoints, ``n + 1`` of them for ``n`` pieces.
+    coefficients : numpy.ndarray
+        Shape ``(n, degree + 1, m)``: on piece ``k`` output ``j`` is
+        ``sum_i c[k, i, j] (x - breaks[k])^(degree - i)`` (highest power first).
+    """
+
+    breaks: tuple
+    coefficients: np.ndarray
+
+    @classmethod
+    def interpolating(cls, x, values, degree: int = 3) -> "PiecewisePolynomial":
+        """Interpolate the columns of ``values`` (shape ``(len(x), m)``) at ``x``: linear
+        (``degree=1``) or the not-a-knot cubic spline (``degree=3``)."""
+        from scipy.interpolate import PPoly, make_interp_spline
+
+        x = np.asarray(x, float)
+        y = np.asarray(values, float).reshape(len(x), -1)
+        if degree == 1:
+            slope = np.diff(y, axis=0) / np.diff(x)[:, None]
+            return cls(tuple(x), np.stack([slope, y[:-1]], axis=1))
+        if degree != 3:
+            raise ValueError("degree must be 1 (linear) or 3 (cubic spline)")
+        pieces = [PPoly.from_spline(make_interp_spline(x, y[:, j], k=3))
+                  for j in range(y.shape[1])]
+        keep = np.diff(pieces[0].x) > 0         # drop the spline's repeated end knots
+        breaks = pieces[0].x[np.r_[keep, False] | np.r_[False, keep]]
+        return cls(tuple(breaks), np.stack([pp.c[:, keep].T for pp in pieces], axis=-1))
+
+    def __call__(self, x, ca=np) -> list:
+        """The outputs at ``x``: numbers with ``ca=numpy``, expressions with ``ca=casadi``."""
+        b = self.breaks
+        x = ca.fmin(ca.fmax(x, b[0]), b[-1])
+        select = ca.if_else if hasattr(ca, "if_else") else np.where
+        c = self.coefficients
+        out = []
+        for j in range(c.shape[2]):
+            value = None
+            for k in range(c.shape[0]):
+                u = x - b[k]
+                piece = c[k, 0, j]
+                for i in range(1, c.shape[1]):
+                    piece = piece * u + c[k, i, j]
+                value = piece if value is None else select(x >= b[k], piece, value)
+            out.append(value)
+        return out
