@@ -351,9 +351,9 @@ class VPP:
             "qpsol": "qrqp", "hessian_approximation": "limited-memory", "max_iter": 200,
             "tol_pr": 1e-10, "tol_du": 1e-8, "print_iteration": False, "print_header": False,
             "print_time": False, "print_status": False, "error_on_fail": False,
-            "qpsol_options": {"print_iter": False, "print_header": False,
+            "qpsol_options": {"print_iter": False, "print_header": False, "max_iter": 50,
                               "error_on_fail": False}})
-        self._ipopt = None
+        self._ipopt = self._bounds = None
         b = hull.box
         self.lbx = [b["speed_mps"][0], 0.0, b["leeway_deg"][0], b["rudder_deg"][0], 0.3, 0.3, 0.0]
         self.ubx = [b["speed_mps"][1], min(s.max_heel_deg, b["heel_deg"][1]), b["leeway_deg"][1],
@@ -379,11 +379,17 @@ class VPP:
 
     def _solve(self, tws, twa_rad, x0, method="ipopt"):
         """(x, converged, status, balances in N) from one start."""
+        import casadi as ca
+
         solver = self._solver(method)
-        sol = solver(x0=x0, p=[tws, twa_rad], lbx=self.lbx, ubx=self.ubx, lbg=0, ubg=0)
+        if self._bounds is None:      # converted once: each conversion costs ~20 us
+            self._bounds = [ca.DM(self.lbx), ca.DM(self.ubx), ca.DM.zeros(4), ca.DM.zeros(4),
+                            ca.DM.zeros(7), ca.DM.zeros(4)]
+        # positional inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0; outputs x, f, g, ...
+        out = solver.call([np.asarray(x0, float), np.array([tws, twa_rad])] + self._bounds)
         st = solver.stats()
-        x = np.asarray(sol["x"]).ravel()
-        g = np.asarray(sol["g"]).ravel() * self.force_scale
+        x = np.array(out[0].nonzeros())
+        g = np.array(out[2].nonzeros()) * self.force_scale
         ok = bool(st["success"])
         if ok and method == "sqp":
             # sqpmethod's success is on its own tolerances: hold it to the balances too
