@@ -57,18 +57,23 @@ class PiecewisePolynomial:
 
     def __call__(self, x, ca=np) -> list:
         """The outputs at ``x``: numbers with ``ca=numpy``, expressions with ``ca=casadi``."""
-        b = self.breaks
+        b, c = self.breaks, self.coefficients
         x = ca.fmin(ca.fmax(x, b[0]), b[-1])
         select = ca.if_else if hasattr(ca, "if_else") else np.where
-        c = self.coefficients
+        # Pick the piece's origin and coefficients, then one Horner evaluation per output:
+        # the selections are constants to differentiation, so the derivative costs one
+        # polynomial, not one per piece.
+        origin, coef = b[0], list(c[0].ravel())
+        for k in range(1, c.shape[0]):
+            inside = x >= b[k]
+            origin = select(inside, b[k], origin)
+            coef = [select(inside, new, old) for new, old in zip(c[k].ravel(), coef)]
+        u = x - origin
+        degree, outputs = c.shape[1] - 1, c.shape[2]
         out = []
-        for j in range(c.shape[2]):
-            value = None
-            for k in range(c.shape[0]):
-                u = x - b[k]
-                piece = c[k, 0, j]
-                for i in range(1, c.shape[1]):
-                    piece = piece * u + c[k, i, j]
-                value = piece if value is None else select(x >= b[k], piece, value)
+        for j in range(outputs):
+            value = coef[j]
+            for i in range(1, degree + 1):
+                value = value * u + coef[i * outputs + j]
             out.append(value)
         return out

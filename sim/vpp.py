@@ -339,7 +339,9 @@ class VPP:
             aero["drive_N"] - hyd[0],
             aero["side_N"] - hyd[1],
             aero["heel_moment_Nm"] + hyd[2] - rm,
-            aero["yaw_moment_Nm"] + hyd[3]) / self.force_scale])
+            aero["yaw_moment_Nm"] + hyd[3]) / self.force_scale],
+            # its Jacobian in one sweep, not seven forward directions: 17 % of a step
+            {"jac_penalty": 0})
         self._aero = ca.Function("aero", [x, p], [aero["awa"], aero["aws"]])
         xm, pm = ca.MX.sym("x", 7), ca.MX.sym("p", 2)
         g = balances(xm, pm, hull.function(xm[:4]))
