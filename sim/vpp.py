@@ -342,7 +342,7 @@ class VPP:
             aero["yaw_moment_Nm"] + hyd[3]) / self.force_scale],
             # its Jacobian in one sweep, not seven forward directions: 17 % of a step
             {"jac_penalty": 0})
-        self._aero = ca.Function("aero", [x, p], [aero["awa"], aero["aws"]])
+        self._aero = ca.Function("aero", [x, p], [ca.vertcat(aero["awa"], aero["aws"])])
         xm, pm = ca.MX.sym("x", 7), ca.MX.sym("p", 2)
         g = balances(xm, pm, hull.function(xm[:4]))
         self._nlp = {"x": xm, "p": pm, "f": -xm[0], "g": g}
@@ -422,7 +422,7 @@ class VPP:
             tries += [self._solve(tws_mps, twa, s, "ipopt") for s in starts]
         ok = [t for t in tries if t[1]]
         x, success, status, g = max(ok, key=lambda t: t[0][0]) if ok else tries[-1]
-        awa, aws = (float(a) for a in self._aero(x, [tws_mps, twa]))
+        awa, aws = self._aero.call([x, np.array([tws_mps, twa])])[0].nonzeros()
         tested = self.hull.box.get("tested")
         outside = bool(tested) and not (
             tested["speed"][0] - 1e-9 <= x[0] <= tested["speed"][1] + 1e-9
