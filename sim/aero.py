@@ -72,8 +72,12 @@ def _read(name):
 @lru_cache(maxsize=None)
 def sail_tables(table: str = "high"):
     """The ORC tables as curves in AWA (degrees): ``main`` and ``jib`` give ``(CL, CD)``
-    (not-a-knot cubic splines through the table), ``kheff`` the effective height factor
-    (linear between its points), each a :class:`~carene.sim.piecewise.PiecewisePolynomial`."""
+    and ``kheff`` the effective height factor, each a not-a-knot cubic spline through the
+    table's points (a :class:`~carene.sim.piecewise.PiecewisePolynomial`). python-vpp
+    interpolates kheff linearly; its 33 points sample a smooth curve, and the kinks of a
+    linear interpolation stalled the VPP where an optimum sat on one (a fitted hull at TWS
+    16 kn, TWA 35 deg); the cubic moves the default polar by 0.004 % on average, 0.09 % at
+    most."""
     t = _read("orc_sail_coefficients_from_python_vpp.csv")
     out = {}
     for sail in ("main", "jib"):
@@ -82,7 +86,7 @@ def sail_tables(table: str = "high"):
             s["awa_deg"].to_numpy(float), s[["cl", "cd"]].to_numpy(float), degree=3)
         out[f"{sail}_kp"] = float(s["kp"].iloc[0])
     k = _read("orc_effective_height_factor_from_python_vpp.csv")
-    out["kheff"] = PiecewisePolynomial.interpolating(k["awa_deg"], k[["kheff"]], degree=1)
+    out["kheff"] = PiecewisePolynomial.interpolating(k["awa_deg"], k[["kheff"]], degree=3)
     return out
 
 

@@ -361,11 +361,13 @@ class VPP:
         self.ubx = [b["speed_mps"][1], min(s.max_heel_deg, b["heel_deg"][1]), b["leeway_deg"][1],
                     b["rudder_deg"][1], 1.0, 1.0, 1.0]
 
+    def _limits(self, x) -> tuple:
+        """Which of heel, reef, flat and crew sit at their limits (the branch a point is on)."""
+        return tuple(abs(x[i] - lim) < 1e-6
+                     for i, lim in ((1, self.ubx[1]), (4, 1.0), (5, 1.0), (6, 1.0)))
+
     def _branch_may_change(self, a, b) -> bool:
-        if abs(b[0] - a[0]) > 0.1 * max(a[0], 1e-6):
-            return True
-        limits = [(1, self.ubx[1]), (4, 1.0), (5, 1.0), (6, 1.0)]
-        return any((abs(a[i] - lim) < 1e-6) != (abs(b[i] - lim) < 1e-6) for i, lim in limits)
+        return abs(b[0] - a[0]) > 0.1 * max(a[0], 1e-6) or self._limits(a) != self._limits(b)
 
     def _solver(self, method):
         if method == "sqp":
@@ -421,7 +423,11 @@ class VPP:
         if fallback and not any(t[1] for t in tries):
             tries += [self._solve(tws_mps, twa, s, "ipopt") for s in starts]
         ok = [t for t in tries if t[1]]
-        x, success, status, g = max(ok, key=lambda t: t[0][0]) if ok else tries[-1]
+        return self._row(tws_mps, twa_deg, *(max(ok, key=lambda t: t[0][0]) if ok else tries[-1]))
+
+    def _row(self, tws_mps, twa_deg, x, success, status, g) -> dict:
+        """A point's row of the polar table."""
+        twa = np.radians(twa_deg)
         awa, aws = self._aero.call([x, np.array([tws_mps, twa])])[0].nonzeros()
         tested = self.hull.box.get("tested")
         outside = bool(tested) and not (
@@ -439,8 +445,9 @@ class VPP:
         """The polar table: every TWS and TWA, with status (rows are never dropped).
 
         Along each TWS every point starts warm from a secant predictor of the previous
-        converged ones, and cold where a branch may have been lost (see :meth:`point`); a
-        point that failed is tried again from every converged neighbour (along TWA and across
+        converged ones, and cold where a branch may have been lost (see :meth:`point`); then,
+        backwards, a point next to one on another branch starts again from it (the faster
+        is kept); a point that failed is tried again from every converged neighbour (along TWA and across
         TWS) by SQP, and only then by IPOPT; if none converges it keeps its failed status.
         """
         grid = {}
@@ -455,6 +462,18 @@ class VPP:
                 else:
                     x00 = None
                 grid[tws, twa] = r
+            # Two optima can coexist over a range of angles, heel free or at its limit (and
+            # depowered): the forward pass keeps the branch it was on until that branch ends.
+            # Where the next point is on the other, start the point again from it, and go on
+            # backwards while that is faster.
+            for a, b in zip(twa_deg[-2::-1], twa_deg[::-1]):
+                r, n = grid[tws, a], grid[tws, b]
+                if not (r["converged"] and n["converged"]) or \
+                        self._limits(r["_x"])[0] == self._limits(n["_x"])[0]:
+                    continue
+                back = self._solve(tws * KNOT, np.radians(a), n["_x"], "sqp")
+                if back[1] and back[0][0] > r["_x"][0] * (1 + 1e-9):
+                    grid[tws, a] = self._row(tws * KNOT, a, *back)
         tws_l, twa_l = list(tws_kn), list(twa_deg)
         for fallback in (False, True):
             for (tws, twa), r in list(grid.items()):

@@ -61,3 +61,11 @@ def test_sail_tables_pass_through_the_orc_points():
         s = t[(t["sail"] == sail) & (t["table"] == "high")]
         cl, cd = tab[sail](s["awa_deg"].to_numpy(float))
         assert np.allclose(cl, s["cl"], atol=1e-12) and np.allclose(cd, s["cd"], atol=1e-12)
+    k = pd.read_csv(io.StringIO(read_text("orc_effective_height_factor_from_python_vpp.csv")))
+    assert np.allclose(tab["kheff"](k["awa_deg"].to_numpy(float))[0], k["kheff"], atol=1e-12)
+    # smooth: the slope is continuous across every point of the table (a linear
+    # interpolation's kinks stall the SQP where the optimum sits on one)
+    s, eps = ca.SX.sym("s"), 1e-7
+    slope = ca.Function("d", [s], [ca.jacobian(tab["kheff"](s, ca)[0], s)])
+    for a in k["awa_deg"].to_numpy(float)[1:-1]:
+        assert abs(float(slope(a + eps)) - float(slope(a - eps))) < 1e-6

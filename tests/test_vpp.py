@@ -326,3 +326,19 @@ def test_vpp_sails_with_myers_upwind():
     assert polar["converged"].all() and (polar["balance_residual"] < 1e-6).all()
     best = best_vmg(polar)
     assert (best["upwind_twa_deg"] >= 35).all() and (best["upwind_twa_deg"] <= 50).all()
+
+
+def test_no_point_is_faster_from_a_neighbours_solution(vpp):
+    """Two optima can coexist near where heel reaches its limit; the polar keeps the faster.
+    Around those angles at 1 deg steps, no point gains from starting at either neighbour."""
+    cols = ["heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew"]
+    for tws, twa in ((14.0, np.arange(54.0, 74.0)), (16.0, np.arange(48.0, 60.0))):
+        p = vpp.polar([tws], list(twa))
+        assert p["converged"].all()
+        x = [np.r_[r.speed_kn * KNOT, [getattr(r, c) for c in cols]] for r in p.itertuples()]
+        assert (p["heel_deg"] > vpp.ubx[1] - 1e-6).any() and (p["heel_deg"] < vpp.ubx[1] - 1).any()
+        for j in range(len(x)):
+            for k in (j - 1, j + 1):
+                if 0 <= k < len(x):
+                    other, ok, _, _ = vpp._solve(tws * KNOT, np.radians(twa[j]), x[k], "sqp")
+                    assert not ok or other[0] <= x[j][0] * (1 + 1e-7), (twa[j], twa[k])
