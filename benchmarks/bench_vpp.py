@@ -18,7 +18,7 @@ import numpy as np
 
 from carene.sim.boat import delft_hull, read_boat
 from carene.sim.vpp import VPP, tabulate_delft
-from timing import timed  # benchmarks/timing.py
+from timing import median_time, timed  # benchmarks/timing.py
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -28,11 +28,16 @@ def carene_polar():
     boat = read_boat(ROOT / "data" / "boat.toml")
     table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
     t1 = time.perf_counter()
-    vpp = VPP(boat, table)
+    vpp = VPP(boat, table)             # the process's first: CasADi loads its solver plugins
     t2 = time.perf_counter()
-    polar, t_solve = timed(lambda: vpp.polar(list(np.arange(4.0, 22.0, 2.0)),
-                                             list(np.linspace(30.0, 180.0, 31))), 5)
-    return polar, t1 - t0, t2 - t1, t_solve
+    t_rebuild = median_time(lambda: VPP(boat, table), 5)
+    tws, twa = list(np.arange(4.0, 22.0, 2.0)), list(np.linspace(30.0, 180.0, 31))
+    t3 = time.perf_counter()
+    vpp.polar(tws, twa)                # the first solve also builds the derivative functions
+    t_first = time.perf_counter() - t3
+    polar, t_solve = timed(lambda: vpp.polar(tws, twa), 5)
+    return polar, {"tabulate": t1 - t0, "build": t2 - t1, "rebuild": t_rebuild,
+                   "first": t_first, "solve": t_solve}
 
 
 def python_vpp_points(n_tws: int):
@@ -67,21 +72,24 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--pvpp-tws", type=int, default=3)
     args = ap.parse_args()
-    polar, t_tab, t_build, t_solve = carene_polar()
+    polar, t = carene_polar()
     n = len(polar)
     print("carene VPP, First Class 8 on the Delft hull, 9 TWS x 31 TWA")
-    print(f"  tabulate the hull      {t_tab:8.2f} s")
-    print(f"  build the NLP          {t_build:8.2f} s (once per boat)")
-    print(f"  solve {n} points       {t_solve:8.2f} s, {1e3 * t_solve / n:.1f} ms a point, "
-          f"{int(polar['converged'].sum())} converged")
+    print(f"  tabulate the hull      {t['tabulate']:8.2f} s")
+    print(f"  build the NLP          {t['build']:8.2f} s (the process's first; "
+          f"{1e3 * t['rebuild']:.0f} ms for each boat after it)")
+    print(f"  first polar            {t['first']:8.2f} s (builds the derivative functions)")
+    print(f"  solve {n} points       {t['solve']:8.2f} s (median of five), "
+          f"{1e3 * t['solve'] / n:.2f} ms a point, {int(polar['converged'].sum())} converged")
     res = python_vpp_points(args.pvpp_tws)
     if res is None:
         print("python-vpp is not installed (pip install -e '.[bench]'): no comparison")
         return
     dt, m = res
     print(f"python-vpp 1.0.0, YD-41 example, {m} points: {dt:.2f} s, {1e3 * dt / m:.1f} ms a point")
-    print(f"time per point, python-vpp / carene: {(dt / m) / (t_solve / n):.1f}x "
-          f"(carene's NLP build not counted; with it: {(dt / m) / ((t_solve + t_build) / n):.1f}x)")
+    per = dt / m
+    print(f"time per point, python-vpp / carene: {per / (t['solve'] / n):.0f}x; counting "
+          f"the first build and first polar: {per / ((t['build'] + t['first']) / n):.0f}x")
 
 
 if __name__ == "__main__":
