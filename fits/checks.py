@@ -33,7 +33,7 @@ import pandas as pd
 from carene.doe.properties import model_matrix
 from carene.doe.schedule import outside_plan
 
-__all__ = ["CheckReport", "check_runs", "robust_sigma"]
+__all__ = ["CheckReport", "check_runs", "robust_sigma", "unflagged"]
 
 _MAD = 1.4826
 
@@ -58,6 +58,15 @@ class CheckReport:
     residual_sigma: float
     resolvable_error: float
     drift: pd.DataFrame
+
+
+def unflagged(frame: pd.DataFrame) -> np.ndarray:
+    """Mask of the runs without a flag (an empty flag cell reads back from CSV as NaN); all
+    runs where the table has no ``flag`` column."""
+    if "flag" not in frame.columns:
+        return np.ones(len(frame), dtype=bool)
+    flag = frame["flag"]
+    return (flag.isna() | (flag.astype(str) == "")).to_numpy()
 
 
 def robust_sigma(r: np.ndarray) -> float:

@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from carene.doe.factors import CAMPAIGN_FACTORS, Factor
+from .checks import unflagged
 from .effects import EffectsFit, fit_effects
 
 __all__ = ["ErrorTable", "error_table", "FittedHull", "SCHEMA", "SCHEMA_VERSION",
@@ -275,9 +276,7 @@ def upright_curve(frame: pd.DataFrame, scale: str = "ship") -> dict | None:
     need = {"change", "flag", "speed_mps" + suffix, ct_col}
     if not need <= set(frame.columns):
         return None
-    flag = frame["flag"]
-    use = (frame["change"].astype(str).str.startswith("upright curve").to_numpy()
-           & (flag.isna() | (flag.astype(str) == "")).to_numpy())
+    use = frame["change"].astype(str).str.startswith("upright curve").to_numpy() & unflagged(frame)
     if use.sum() < 4:
         return None
     runs = frame[use]

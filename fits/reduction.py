@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .checks import CheckReport, check_runs
+from .checks import CheckReport, check_runs, unflagged
 from .prohaska import ProhaskaResult, prohaska, prohaska_outliers
 from .scaling import ScaleSettings, model_coefficients, prohaska_points, to_full_scale
 
@@ -49,7 +49,7 @@ class Reduction:
 
     def drag_by_speed(self) -> pd.DataFrame:
         """Extrapolated drag by model speed over the unflagged runs (mean, min, max)."""
-        t = self.table[self.table["flag"] == ""]
+        t = self.table[unflagged(self.table)]
         g = t.groupby("speed_mps")
         return pd.DataFrame({
             "runs": g.size(),

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from .checks import unflagged
 from .friction import friction_coefficient, roughness_allowance
 from .water import GRAVITY, density, kinematic_viscosity
 
@@ -102,8 +103,7 @@ def prohaska_points(frame: pd.DataFrame, coeffs: pd.DataFrame, fn_max: float = 0
     ok = (np.isclose(frame["heel_deg"].to_numpy(float), heel_deg)
           & np.isclose(frame["leeway_deg"].to_numpy(float), 0.0)
           & (coeffs["froude"].to_numpy() > fn_min) & (coeffs["froude"].to_numpy() <= fn_max + 1e-12))
-    if "flag" in frame.columns:
-        ok &= (frame["flag"].fillna("").astype(str) == "").to_numpy()
+    ok &= unflagged(frame)
     if not ok.any():
         return np.array([], dtype=int)
     sub = frame[ok]

@@ -708,15 +708,12 @@ def _fit_rows(frame, keep_flagged: bool = False):
     import numpy as np
 
     from carene.doe.schedule import outside_plan
+    from carene.fits.checks import unflagged
 
     planned = np.ones(len(frame), dtype=bool)
     if "change" in frame.columns:
         planned &= ~outside_plan(frame["change"])
-    use = planned.copy()
-    if "flag" in frame.columns and not keep_flagged:
-        flag = frame["flag"]
-        use &= (flag.isna() | (flag.astype(str) == "")).to_numpy()
-    return planned, use
+    return planned, planned.copy() if keep_flagged else planned & unflagged(frame)
 
 
 def _level_values(factors, codes):

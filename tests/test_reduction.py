@@ -269,3 +269,18 @@ def test_upright_curve_checked_and_kept(setup):
     expected = good.groupby("speed_mps")["ct_ship"].first().to_numpy()
     assert uc["ct"] == pytest.approx(expected, rel=1e-9)
     assert upright_curve(t[~cur]) is None
+
+
+def test_unflagged_reads_empty_and_missing_flags_as_good(tmp_path):
+    """An empty flag cell comes back from CSV as NaN: both mean "not flagged"."""
+    import pandas as pd
+
+    from carene.fits.checks import unflagged
+
+    frame = pd.DataFrame({"speed_mps": [1.0, 1.5, 2.0], "flag": ["", "outlier", ""]})
+    frame.to_csv(tmp_path / "t.csv", index=False)
+    back = pd.read_csv(tmp_path / "t.csv")
+    assert back["flag"].isna().sum() == 2                  # what makes the mask needed
+    for f in (frame, back):
+        assert unflagged(f).tolist() == [True, False, True]
+    assert unflagged(frame.drop(columns="flag")).tolist() == [True, True, True]
