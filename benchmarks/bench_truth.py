@@ -30,12 +30,12 @@ import pandas as pd
 
 from carene.doe.campaign import read_campaign
 from carene.doe.planner import make_plan
-from carene.doe.schedule import outside_plan, schedule
+from carene.doe.schedule import schedule
 from carene.fits.effects import fit_effects
 from carene.fits.reduction import reduce_measurements
-from carene.fits.scaling import ScaleSettings, to_full_scale
+from carene.fits.scaling import ScaleSettings
 from carene.sim.delft import DelftHull
-from carene.sim.tank import TankFaults, tow_run_sheet, truth_on_grid
+from carene.sim.tank import TankFaults, compare_to_truth, tow_run_sheet
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -51,26 +51,14 @@ def chain(c, plan, seed: int, order: int, degree):
     red = reduce_measurements(measured, settings, c.factors,
                               prohaska_trim_deg=c.prohaska.trim_deg,
                               prohaska_displacement_kg=c.prohaska.displacement_kg)
-    k = float(red.table["form_factor"].iloc[0])
     t = red.table
-    use = (t["flag"] == "").to_numpy() & ~outside_plan(t["change"])
+    cmp = compare_to_truth(t, c.factors, hull, settings, 15.0, c.tank.water)
     cols = [f.column for f in c.factors]
-    x = t.loc[use, cols].to_numpy(float)
-    model = fit_effects(c.factors, x, t.loc[use, "ct_ship"].to_numpy(), order, "even",
+    model = fit_effects(c.factors, t.loc[cmp.fit_rows, cols].to_numpy(float),
+                        t.loc[cmp.fit_rows, "ct_ship"].to_numpy(), order, "even",
                         order3_degree=degree)
-
-    truth = truth_on_grid(hull, c.factors, 15.0, c.tank.water)
-    grid = truth[cols].to_numpy(float)
-    ct_true = to_full_scale(truth, settings, k)["ct_ship"].to_numpy()
-    key = {tuple(r): i for i, r in enumerate(grid)}
-    planned = {tuple(r) for r in t.loc[~outside_plan(t["change"]),
-                                       cols].to_numpy(float)}
-    held = np.array([tuple(r) not in planned for r in grid])
-    model_err = model.predict(grid[held]) / ct_true[held] - 1
-    # The tank's own error: each tested configuration's mean measured CT against the truth.
-    meas = t[use].groupby(cols)["ct_ship"].mean()
-    idx = np.array([key[tuple(r)] for r in meas.index.to_frame().to_numpy(float)])
-    tank_err = meas.to_numpy() / ct_true[idx] - 1
+    model_err = model.predict(cmp.grid[cmp.held_out]) / cmp.ct_ship[cmp.held_out] - 1
+    tank_err = cmp.tank_error.to_numpy()
     return model, model_err, tank_err
 
 

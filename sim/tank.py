@@ -28,7 +28,8 @@ import pandas as pd
 from carene.fits.water import water
 from .delft import DelftHull, FORCE_COLUMNS
 
-__all__ = ["TankFaults", "tow_run_sheet", "truth_on_grid", "MEASURED_COLUMNS"]
+__all__ = ["TankFaults", "tow_run_sheet", "truth_on_grid", "TruthComparison", "compare_to_truth",
+           "MEASURED_COLUMNS"]
 
 MEASURED_COLUMNS = FORCE_COLUMNS + ["water_temp_C", "wetted_area_m2"]
 
@@ -160,3 +161,55 @@ def truth_on_grid(hull: DelftHull, factors, water_temp_C: float = 15.0,
     measured, _ = tow_run_sheet(sheet, hull, TankFaults.perfect(water_temp_C, kind))
     return measured
 
+
+
+@dataclass(frozen=True)
+class TruthComparison:
+    """A reduced campaign against the truth it was measured from (:func:`compare_to_truth`).
+
+    Attributes
+    ----------
+    grid : numpy.ndarray
+        Every level combination of the factors (rows; factor columns in order).
+    ct_ship : numpy.ndarray
+        The true full-scale drag coefficient there, carried to full scale with the
+        reduction's own form factor (so that a fit, not the form factor, is judged).
+    held_out : numpy.ndarray
+        The combinations no run of the plan tested.
+    fit_rows : numpy.ndarray
+        Mask of the table's runs a fit takes: the plan's, unflagged.
+    tank_error : pandas.Series
+        Each tested combination's mean measured ``ct_ship`` over the truth, less one: the
+        tank's own error, the yardstick for a model's error at the held-out ones.
+    """
+
+    grid: np.ndarray
+    ct_ship: np.ndarray
+    held_out: np.ndarray
+    fit_rows: np.ndarray
+    tank_error: pd.Series
+
+
+def compare_to_truth(table: pd.DataFrame, factors, hull: DelftHull, settings,
+                     water_temp_C: float = 15.0, kind: str = "fresh") -> TruthComparison:
+    """Judge a reduced table (:func:`carene.fits.reduction.reduce_measurements`) by the
+    virtual tank's truth: the true CT at every level combination (perfect runs at
+    ``water_temp_C`` in ``kind`` water, scaled by ``settings`` with the table's form factor),
+    which of them the plan left untested, and the tank's own error where it tested."""
+    from carene.doe.schedule import outside_plan
+    from carene.fits.checks import unflagged
+    from carene.fits.scaling import to_full_scale
+
+    cols = [f.column for f in factors]
+    truth = truth_on_grid(hull, factors, water_temp_C, kind)
+    grid = truth[cols].to_numpy(float)
+    ct = to_full_scale(truth, settings, float(table["form_factor"].iloc[0]))["ct_ship"].to_numpy()
+    in_plan = ~outside_plan(table["change"])
+    tested = set(map(tuple, table.loc[in_plan, cols].to_numpy(float)))
+    held = np.array([tuple(r) not in tested for r in grid])
+    use = in_plan & unflagged(table)
+    measured = table[use].groupby(cols)["ct_ship"].mean()
+    at = {tuple(r): i for i, r in enumerate(grid)}
+    idx = [at[tuple(r)] for r in measured.index.to_frame().to_numpy(float)]
+    return TruthComparison(grid, ct, held, use,
+                           pd.Series(measured.to_numpy() / ct[idx] - 1, index=measured.index))

@@ -12,12 +12,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from carene.doe.schedule import outside_plan
 from carene.fits.effects import fit_effects
 from carene.fits.reduction import reduce_measurements
-from carene.fits.scaling import ScaleSettings, to_full_scale
+from carene.fits.scaling import ScaleSettings
 from carene.sim.delft import DelftHull
-from carene.sim.tank import truth_on_grid
+from carene.sim.tank import compare_to_truth
 
 from conftest import ROOT
 
@@ -30,17 +29,10 @@ def chain(default_campaign):
     red = reduce_measurements(pd.read_csv(ROOT / "data" / "measured.csv"), settings, c.factors,
                               c.prohaska.trim_deg, c.prohaska.displacement_kg)
     t = red.table
-    in_plan = ~outside_plan(t["change"])
-    use = in_plan & (t["flag"] == "")
+    cmp = compare_to_truth(t, c.factors, DelftHull.from_particulars(c.model), settings, 15.0,
+                           c.tank.water)
     cols = [f.column for f in c.factors]
-    truth = truth_on_grid(DelftHull.from_particulars(c.model), c.factors, 15.0, c.tank.water)
-    truth_ct = to_full_scale(truth, settings, float(t["form_factor"].iloc[0]))["ct_ship"]
-    truth_ct = pd.Series(truth_ct.to_numpy(), index=pd.MultiIndex.from_frame(truth[cols]))
-    tested = set(map(tuple, t.loc[in_plan, cols].to_numpy(float)))
-    held = np.array([k not in tested for k in truth_ct.index])
-    measured = t[use].groupby(cols)["ct_ship"].mean()
-    tank_err = measured.to_numpy() / truth_ct.loc[measured.index].to_numpy() - 1
-    return c, t[use], cols, truth_ct, held, tank_err
+    return c, t[cmp.fit_rows], cols, cmp
 
 
 def rms(e):
@@ -48,20 +40,42 @@ def rms(e):
 
 
 def test_order_3_drag_is_within_the_tank_noise_at_untested_configurations(chain):
-    c, data, cols, truth_ct, held, tank_err = chain
-    grid = np.array(truth_ct.index.to_list())
+    c, data, cols, cmp = chain
+    grid, held, tank_err = cmp.grid, cmp.held_out, cmp.tank_error.to_numpy()
     assert held.sum() >= 100                       # configurations no run touched
     errors = {}
     for order in (2, 3):
         m = fit_effects(c.factors, data[cols].to_numpy(float), data["ct_ship"].to_numpy(),
                         order, "even", order3_degree=c.plan.order3_degree)
-        errors[order] = m.predict(grid[held]) / truth_ct.to_numpy()[held] - 1
+        errors[order] = m.predict(grid[held]) / cmp.ct_ship[held] - 1
     # The tank's own error: about its stated noise (0.5 % of the reading plus 0.01 N).
     assert 0.003 < rms(tank_err) < 0.01
-    # The order-3 model predicts the untested configurations as closely as the tank measures
-    # the tested ones: 1.01 times in RMS on these data; 0.84 to 1.07 times over ten seeds of
-    # the tank's faults, median 0.94 (bench_truth.py)...
+    # The order-3 model predicts the untested configurations about as closely as the tank
+    # measures the tested ones: 1.07 times in RMS on these data; 1.06 to 1.19 times over ten
+    # seeds of the tank's faults, median 1.09 (bench_truth.py)...
     assert rms(errors[3]) <= 1.1 * rms(tank_err)
     assert np.mean(np.abs(errors[3])) <= 1.1 * np.mean(np.abs(tank_err))
     # ...which the order-2 model, biased by the interactions it leaves out, does not.
     assert rms(errors[2]) > 2 * rms(tank_err)
+
+
+def test_a_perfect_tank_measures_the_truth(default_campaign, default_plan):
+    """compare_to_truth's yardstick is zero where nothing disturbs the runs, and its held-out
+    set is exactly the combinations the plan left out."""
+    from carene.doe.schedule import schedule
+    from carene.sim.tank import TankFaults, tow_run_sheet
+
+    c = default_campaign
+    hull = DelftHull.from_particulars(c.model)
+    sheet = schedule(default_plan, c.tank, reference_runs=c.plan.reference_runs,
+                     prohaska=c.prohaska, upright_curve=c.upright_curve).table
+    measured, _ = tow_run_sheet(sheet, hull, TankFaults.perfect(15.0, c.tank.water))
+    settings = ScaleSettings(c.model.scale, c.model.lwl_m, c.model.wetted_area_m2,
+                             model_water=c.tank.water)
+    red = reduce_measurements(measured, settings, c.factors, c.prohaska.trim_deg,
+                              c.prohaska.displacement_kg)
+    cmp = compare_to_truth(red.table, c.factors, hull, settings, 15.0, c.tank.water)
+    assert np.abs(cmp.tank_error.to_numpy()).max() < 1e-9
+    levels = np.prod([len(f.levels) for f in c.factors])
+    assert len(cmp.grid) == levels
+    assert int((~cmp.held_out).sum()) == len(np.unique(default_plan.codes, axis=0))
