@@ -14,12 +14,16 @@ IPOPT as the fallback) maximises V subject to the four balances of the course fr
 
 Heel is bounded by the boat's limit: above it the optimum depowers (reef, flat). Points are
 solved along each true wind speed from a warm start at the previous angle, and again from a
-cold start; the faster converged solution is kept and every point carries its solver's status —
-a point that did not converge says so and is never replaced by a guess.
+cold start where a branch may have been lost; then backwards, where the next angle sits on
+the other side of the heel limit, from that neighbour (two optima can coexist there). The
+faster converged solution is kept and every point carries its solver's status — a point that
+did not converge says so and is never replaced by a guess.
 
 The hull force source here is the Delft hull (or a fitted one), made differentiable by
 tabulating it at full scale on a grid of speed, heel, leeway and rudder angle (trim level,
-the sailing displacement) into cubic B-splines through the table.
+the sailing displacement) into cubic B-splines through the table. The sails' scalar graph
+takes the table's four forces as inputs and the two meet in an MX graph, so that the
+Jacobian calls the table's own derivative once a step.
 """
 
 from __future__ import annotations
@@ -324,7 +328,7 @@ class VPP:
         # The sails and the righting moment are scalar expressions (SX) of the unknowns and
         # of the hull's four forces; the hull table joins them in an MX graph, so that each
         # Jacobian calls the table's own derivative once (as a call node inside SX it was
-        # differentiated direction by direction: 60 % of a point's time).
+        # differentiated direction by direction: over half of a point's time).
         x = ca.SX.sym("x", 7)       # V, heel, leeway, rudder (deg), reef, flat, crew (0..1)
         p = ca.SX.sym("p", 2)       # TWS (m/s), TWA (rad)
         hyd = ca.SX.sym("hull", 4)  # drag, side force, heel moment, yaw moment of the hull
@@ -446,9 +450,10 @@ class VPP:
 
         Along each TWS every point starts warm from a secant predictor of the previous
         converged ones, and cold where a branch may have been lost (see :meth:`point`); then,
-        backwards, a point next to one on another branch starts again from it (the faster
-        is kept); a point that failed is tried again from every converged neighbour (along TWA and across
-        TWS) by SQP, and only then by IPOPT; if none converges it keeps its failed status.
+        backwards, a point next to one on the other side of the heel limit starts again from
+        it (the faster is kept). A point that failed is tried again from every converged
+        neighbour (along TWA and across TWS) by SQP, and only then by IPOPT; if none
+        converges it keeps its failed status.
         """
         grid = {}
         for tws in tws_kn:
@@ -464,8 +469,8 @@ class VPP:
                 grid[tws, twa] = r
             # Two optima can coexist over a range of angles, heel free or at its limit (and
             # depowered): the forward pass keeps the branch it was on until that branch ends.
-            # Where the next point is on the other, start the point again from it, and go on
-            # backwards while that is faster.
+            # Where the next point is on the other, start the point again from it; going
+            # backwards, a replaced point is the next one of its own neighbour.
             for a, b in zip(twa_deg[-2::-1], twa_deg[::-1]):
                 r, n = grid[tws, a], grid[tws, b]
                 if not (r["converged"] and n["converged"]) or \
