@@ -15,7 +15,8 @@ IPOPT as the fallback) maximises V subject to the four balances of the course fr
 Heel is bounded by the boat's limit: above it the optimum depowers (reef, flat). Points are
 solved along each true wind speed from a warm start at the previous angle, and again from a
 cold start where a branch may have been lost; then backwards, where the next angle sits on
-the other side of the heel limit, from that neighbour (two optima can coexist there). The
+the other side of a heel bound (upright or the limit), from that neighbour (two optima can
+coexist there). The
 faster converged solution is kept and every point carries its solver's status — a point that
 did not converge says so and is never replaced by a guess.
 
@@ -370,6 +371,10 @@ class VPP:
         return tuple(abs(x[i] - lim) < 1e-6
                      for i, lim in ((1, self.ubx[1]), (4, 1.0), (5, 1.0), (6, 1.0)))
 
+    def _heel_bound(self, x) -> int:
+        """-1 upright (heel at its lower bound), +1 at the heel limit, 0 between."""
+        return 1 if abs(x[1] - self.ubx[1]) < 1e-6 else -1 if abs(x[1] - self.lbx[1]) < 1e-6 else 0
+
     def _branch_may_change(self, a, b) -> bool:
         return abs(b[0] - a[0]) > 0.1 * max(a[0], 1e-6) or self._limits(a) != self._limits(b)
 
@@ -450,8 +455,8 @@ class VPP:
 
         Along each TWS every point starts warm from a secant predictor of the previous
         converged ones, and cold where a branch may have been lost (see :meth:`point`); then,
-        backwards, a point next to one on the other side of the heel limit starts again from
-        it (the faster is kept). A point that failed is tried again from every converged
+        backwards, a point next to one on the other side of a heel bound (upright, or the
+        limit) starts again from it (the faster is kept). A point that failed is tried again from every converged
         neighbour (along TWA and across TWS) by SQP, and only then by IPOPT; if none
         converges it keeps its failed status.
         """
@@ -467,14 +472,15 @@ class VPP:
                 else:
                     x00 = None
                 grid[tws, twa] = r
-            # Two optima can coexist over a range of angles, heel free or at its limit (and
-            # depowered): the forward pass keeps the branch it was on until that branch ends.
+            # Two optima can coexist over a range of angles, heel free or at a bound: at its
+            # limit and depowered, or upright with the crew in (off the wind, where some heel
+            # also pays): the forward pass keeps the branch it was on until that branch ends.
             # Where the next point is on the other, start the point again from it; going
             # backwards, a replaced point is the next one of its own neighbour.
             for a, b in zip(twa_deg[-2::-1], twa_deg[::-1]):
                 r, n = grid[tws, a], grid[tws, b]
                 if not (r["converged"] and n["converged"]) or \
-                        self._limits(r["_x"])[0] == self._limits(n["_x"])[0]:
+                        self._heel_bound(r["_x"]) == self._heel_bound(n["_x"]):
                     continue
                 back = self._solve(tws * KNOT, np.radians(a), n["_x"], "sqp")
                 if back[1] and back[0][0] > r["_x"][0] * (1 + 1e-9):
