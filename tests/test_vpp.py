@@ -328,17 +328,39 @@ def test_vpp_sails_with_myers_upwind():
     assert (best["upwind_twa_deg"] >= 35).all() and (best["upwind_twa_deg"] <= 50).all()
 
 
+def _no_gain_from_neighbours(vpp, tws, twa, rel=1e-7):
+    """Every point of a polar along ``twa`` at least as fast as a solve from either
+    neighbour's solution (returns the polar)."""
+    cols = ["heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew"]
+    p = vpp.polar([tws], list(twa))
+    assert p["converged"].all()
+    x = [np.r_[r.speed_kn * KNOT, [getattr(r, c) for c in cols]] for r in p.itertuples()]
+    for j in range(len(x)):
+        for k in (j - 1, j + 1):
+            if 0 <= k < len(x):
+                other, ok, _, _ = vpp._solve(tws * KNOT, np.radians(twa[j]), x[k], "sqp")
+                assert not ok or other[0] <= x[j][0] * (1 + rel), (tws, twa[j], twa[k])
+    return p
+
+
 def test_no_point_is_faster_from_a_neighbours_solution(vpp):
     """Two optima can coexist near where heel reaches its limit; the polar keeps the faster.
     Around those angles at 1 deg steps, no point gains from starting at either neighbour."""
-    cols = ["heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew"]
     for tws, twa in ((14.0, np.arange(54.0, 74.0)), (16.0, np.arange(48.0, 60.0))):
-        p = vpp.polar([tws], list(twa))
-        assert p["converged"].all()
-        x = [np.r_[r.speed_kn * KNOT, [getattr(r, c) for c in cols]] for r in p.itertuples()]
+        p = _no_gain_from_neighbours(vpp, tws, twa)
         assert (p["heel_deg"] > vpp.ubx[1] - 1e-6).any() and (p["heel_deg"] < vpp.ubx[1] - 1).any()
-        for j in range(len(x)):
-            for k in (j - 1, j + 1):
-                if 0 <= k < len(x):
-                    other, ok, _, _ = vpp._solve(tws * KNOT, np.radians(twa[j]), x[k], "sqp")
-                    assert not ok or other[0] <= x[j][0] * (1 + 1e-7), (twa[j], twa[k])
+
+
+def test_fitted_hull_keeps_the_faster_branch_running(fitted):
+    """The fitted hull running in a breeze has two optima over a range of angles: heeled a
+    few degrees with the crew in, or upright with the crew partly out. On the default grid the
+    forward pass stays on the first until it ends (0.1 % slow at 150-165 deg) unless the
+    backward pass takes upright as a bound. Left: gains of 3e-6 where the crew's limit
+    changes (TWS 16 kn, 115 deg)."""
+    from carene.sim.vpp import tabulate_fitted
+
+    boat = read_boat(BOAT)
+    vpp = VPP(boat, tabulate_fitted(fitted, delft_hull(boat), boat.mass.displacement_kg))
+    p = _no_gain_from_neighbours(vpp, 16.0, np.arange(30.0, 181.0, 5.0), rel=1e-5)
+    upright = p["heel_deg"] < 1e-6
+    assert upright.any() and (~upright).any()
