@@ -298,9 +298,7 @@ class Simulator:
 
     def run(self, duration_s: float, x0=None) -> SimResult:
         """Integrate from ``x0`` (default: each boat's ``initial``) for ``duration_s``,
-        following each boat's controller schedule, in one integrator call."""
-        import casadi as ca
-
+        following each boat's controller schedule, in one integrator call per law."""
         if not duration_s > 0:
             raise SimulationError(f"the duration must be positive, got {duration_s:g}")
         x = self.initial_state() if x0 is None else np.asarray(x0, float)
@@ -308,17 +306,20 @@ class Simulator:
         # the law on each output interval is the one in force at its start
         u = np.stack([self.law(k * self.dt) for k in range(n)], axis=1)
         p = self.parameters()
-        if n not in self._maps:
-            grid = list(self.dt * np.arange(1, n + 1))
-            self._maps[n] = ca.integrator(f"run{n}", "cvodes", self._dae, 0.0, grid, self._opts)
-        try:
-            xs = np.asarray(self._maps[n](x0=x, u=u, p=p)["xf"])
-            bad = self._bad(xs)
-        except RuntimeError:
-            # CVODES gave up somewhere (a corner of a force model it could not step across in
-            # one go): go again in windows, restarting the integrator at each, and step by
-            # step only through a window that still fails, to say when.
-            xs, bad = self._windows(x, u, p)
+        # One integrator call from each change of law to the next: a controller switching
+        # (a tack's helm) is a jump in the right-hand side, and a BDF history carried across
+        # it can fail where a fresh start steps through (the paper's race at its tack).
+        cuts = [0] + [k for k in range(1, n) if not np.array_equal(u[:, k], u[:, k - 1])] + [n]
+        cols, bad, xk = [], None, x
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            xs, seg_bad = self._integrate(xk, u[:, a:b], p)
+            if seg_bad is not None:
+                cols.append(xs[:, :seg_bad[0]])
+                bad = (a + seg_bad[0], seg_bad[1])
+                break
+            cols.append(xs)
+            xk = xs[:, -1]
+        xs = np.hstack(cols)
         times = self.dt * np.arange(0, n + 1)
         message, completed = "completed", True
         if bad is not None:
@@ -329,6 +330,23 @@ class Simulator:
         xs = np.hstack([x[:, None], xs])
         return SimResult(self._tracks(times, xs, np.hstack([u[:, :1], u[:, :xs.shape[1] - 1]])),
                          completed, message, float(times[-1]), xs)
+
+    def _integrate(self, x, u, p):
+        """The states at the end of each of ``u``'s intervals, and the first bad one."""
+        import casadi as ca
+
+        n = u.shape[1]
+        if n not in self._maps:
+            grid = list(self.dt * np.arange(1, n + 1))
+            self._maps[n] = ca.integrator(f"run{n}", "cvodes", self._dae, 0.0, grid, self._opts)
+        try:
+            xs = np.asarray(self._maps[n](x0=x, u=u, p=p)["xf"])
+            return xs, self._bad(xs)
+        except RuntimeError:
+            # CVODES gave up somewhere (a corner of a force model it could not step across in
+            # one go): go again in windows, restarting the integrator at each, and step by
+            # step only through a window that still fails, to say when.
+            return self._windows(x, u, p)
 
     def _windows(self, x, u, p, width: int = 20):
         import casadi as ca

@@ -120,6 +120,20 @@ def test_the_safe_leeward_boat_gains(boat, table, target5):
     assert race.final_lead_m > 10.0      # "more than 10 m ahead after 250 s"
 
 
+def test_the_race_steps_through_its_tack_in_one_call_per_law(boat, table, target5):
+    """The helm's switch at the tack is a jump in the right-hand side: the run restarts the
+    integrator there (one call per law) instead of carrying CVODES's history across it, which
+    failed at the paper's tack (125.5 s) and fell back on 20-step windows at twice the cost."""
+    from carene.sim.race import race_simulator
+
+    sim = race_simulator(boat, table, target5)
+    res = sim.run(250.0)
+    assert res.completed, res.message
+    assert not any(isinstance(k, tuple) for k in sim._maps), list(sim._maps)   # no windows
+    lengths = sorted(k for k in sim._maps)
+    assert sum(lengths) == 500 and len(lengths) >= 3     # before, during, after the tack
+
+
 def test_a_tack_loses_distance_and_recovers_speed(boat, table, vpp):
     tk = tack_test(boat, table, upwind_target(vpp, 8.0), 8.0)
     assert tk.result.completed and tk.reference.completed
