@@ -39,7 +39,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .piecewise import InterpolantCurves, PiecewisePolynomial
+from .piecewise import PiecewisePolynomial
 
 __all__ = ["RHO_AIR", "apparent_wind", "sail_tables", "sail_forces", "myers_lift_coefficient",
            "MYERS_DRAG_ANGLE_DEG"]
@@ -70,40 +70,36 @@ def _read(name):
 
 
 @lru_cache(maxsize=None)
-def sail_tables(table: str = "high", form: str = "polynomial"):
+def sail_tables(table: str = "high"):
     """The ORC tables as curves in AWA (degrees): ``main`` and ``jib`` give ``(CL, CD)``
     and ``kheff`` the effective height factor, each a not-a-knot cubic spline through the
-    table's points, as a :class:`~carene.sim.piecewise.PiecewisePolynomial` (``form``
-    "polynomial", for the VPP's derivatives) or as CasADi interpolants ("interpolant", for
-    the simulator's integrator; :mod:`carene.sim.piecewise` says why). python-vpp
+    table's points (a :class:`~carene.sim.piecewise.PiecewisePolynomial`). python-vpp
     interpolates kheff linearly; its 33 points sample a smooth curve, and the kinks of a
     linear interpolation stalled the VPP where an optimum sat on one (a fitted hull at TWS
     16 kn, TWA 35 deg); the cubic moves the default polar by 0.004 % on average, 0.09 % at
     most."""
-    curves = {"polynomial": PiecewisePolynomial, "interpolant": InterpolantCurves}[form]
     t = _read("orc_sail_coefficients_from_python_vpp.csv")
     out = {}
     for sail in ("main", "jib"):
         s = t[(t["sail"] == sail) & (t["table"] == table)].sort_values("awa_deg")
-        out[sail] = curves.interpolating(s["awa_deg"].to_numpy(float),
-                                         s[["cl", "cd"]].to_numpy(float), degree=3)
+        out[sail] = PiecewisePolynomial.interpolating(
+            s["awa_deg"].to_numpy(float), s[["cl", "cd"]].to_numpy(float), degree=3)
         out[f"{sail}_kp"] = float(s["kp"].iloc[0])
     k = _read("orc_effective_height_factor_from_python_vpp.csv")
-    out["kheff"] = curves.interpolating(k["awa_deg"].to_numpy(float), k[["kheff"]].to_numpy(float),
-                                        degree=3)
+    out["kheff"] = PiecewisePolynomial.interpolating(
+        k["awa_deg"].to_numpy(float), k[["kheff"]].to_numpy(float), degree=3)
     return out
 
 
-def sail_forces(sails, tws, twa_rad, speed, heel_rad, reef, flat, ca, tables="polynomial"):
+def sail_forces(sails, tws, twa_rad, speed, heel_rad, reef, flat, ca):
     """Drive, side force (to leeward, horizontal), heeling and yaw moments of the rig.
 
     ``sails`` is a :class:`carene.sim.boat.Sails` (its ``model``: "orc" tables or "myers");
-    ``ca`` is ``casadi`` (or a module with the same functions); ``tables`` the form of the
-    ORC curves (:func:`sail_tables`). Returns a dict of expressions.
+    ``ca`` is ``casadi`` (or a module with the same functions). Returns a dict of expressions.
     """
     if getattr(sails, "model", "orc") == "myers":
         return _myers_forces(sails, tws, twa_rad, speed, heel_rad, reef, flat, ca)
-    tab = sail_tables(form=tables)
+    tab = sail_tables()
     z_ce0 = (sails.main_area_m2 * sails.main_ce_m + sails.jib_area_m2 * sails.jib_ce_m) / (
         sails.main_area_m2 + sails.jib_area_m2)
     z_ce = sails.boom_height_m + reef * (z_ce0 - sails.boom_height_m)

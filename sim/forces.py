@@ -332,10 +332,7 @@ class SailForces:
         sw = ca.if_else(awa_c >= 0, 1.0, -1.0)
         # the apparent wind passed as a true wind on a boat at rest: the model's own
         # apparent-wind triangle then returns it unchanged
-        # the curves as interpolant calls: the integrator evaluates far more than it
-        # differentiates (carene.sim.piecewise)
-        a = sail_forces(sails, aws, sw * awa_c, 0.0, sw * m.phi, c.reef, c.flat, ca,
-                        tables="interpolant")
+        a = sail_forces(sails, aws, sw * awa_c, 0.0, sw * m.phi, c.reef, c.flat, ca)
         drive, side = a["drive_N"], -sw * a["side_N"]     # side in the course frame, + port
         fx, fy = drive * cc - side * sc, drive * sc + side * cc
         awa = ca.atan2(-app[1], -app[0])                  # as a masthead instrument reads it

@@ -9,11 +9,6 @@ polynomials are plain scalar operations, differentiated and evaluated with the r
 The interpolating cubic is scipy's not-a-knot spline, the construction CasADi's "bspline"
 interpolant uses (the two agree to 1e-15 inside the table); outside the table the curve is
 held at its end values.
-
-The trade is the other way round where an expression is evaluated far more often than
-differentiated, as in the simulator's integrator: there the polynomials' selections cost
-more than one interpolant call (measured: the paper's race 0.24 s against 0.13 s), and
-:class:`InterpolantCurves` gives the same curves as CasADi interpolants.
 """
 
 from __future__ import annotations
@@ -22,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PiecewisePolynomial", "InterpolantCurves"]
+__all__ = ["PiecewisePolynomial"]
 
 
 @dataclass(frozen=True)
@@ -82,33 +77,3 @@ class PiecewisePolynomial:
                 value = value * u + coef[i * outputs + j]
             out.append(value)
         return out
-
-
-@dataclass(frozen=True)
-class InterpolantCurves:
-    """The curves of :meth:`PiecewisePolynomial.interpolating` as CasADi interpolants (one
-    call node per output; "bspline", CasADi's not-a-knot cubic, or "linear"), held at the
-    table's ends, called the same way."""
-
-    functions: tuple
-    low: float
-    high: float
-
-    @classmethod
-    def interpolating(cls, x, values, degree: int = 3) -> "InterpolantCurves":
-        import casadi as cs
-
-        x = np.asarray(x, float)
-        y = np.asarray(values, float).reshape(len(x), -1)
-        if degree not in (1, 3):
-            raise ValueError("degree must be 1 (linear) or 3 (cubic spline)")
-        kind = "bspline" if degree == 3 else "linear"
-        return cls(tuple(cs.interpolant(f"curve{j}", kind, [x.tolist()], y[:, j].tolist())
-                         for j in range(y.shape[1])), float(x[0]), float(x[-1]))
-
-    def __call__(self, x, ca=np) -> list:
-        """The outputs at ``x``: numbers with ``ca=numpy``, expressions with ``ca=casadi``."""
-        x = ca.fmin(ca.fmax(x, self.low), self.high)
-        if ca is np:
-            return [np.asarray(f(np.ravel(x))).reshape(np.shape(x)) for f in self.functions]
-        return [f(x) for f in self.functions]

@@ -69,16 +69,3 @@ def test_sail_tables_pass_through_the_orc_points():
     slope = ca.Function("d", [s], [ca.jacobian(tab["kheff"](s, ca)[0], s)])
     for a in k["awa_deg"].to_numpy(float)[1:-1]:
         assert abs(float(slope(a + eps)) - float(slope(a - eps))) < 1e-6
-
-
-def test_the_two_forms_of_the_sail_tables_are_the_same_curves():
-    """Polynomials (the VPP) and CasADi interpolants (the simulator), built apart (scipy's
-    spline, CasADi's own), agree everywhere, including beyond the tables' ends where both
-    hold the end values; so the simulator settles where the VPP says."""
-    poly, interp = sail_tables(), sail_tables(form="interpolant")
-    at = np.linspace(-10.0, 190.0, 801)
-    for key in ("main", "jib", "kheff"):
-        for a, b in zip(poly[key](at), interp[key](at)):
-            assert np.allclose(a, b, atol=1e-12), key
-        for a, b in zip(_in_casadi(poly[key], at), _in_casadi(interp[key], at)):
-            assert np.allclose(a, b, atol=1e-12), key
