@@ -162,7 +162,6 @@ def truth_on_grid(hull: DelftHull, factors, water_temp_C: float = 15.0,
     return measured
 
 
-
 @dataclass(frozen=True)
 class TruthComparison:
     """A reduced campaign against the truth it was measured from (:func:`compare_to_truth`).
