@@ -28,7 +28,7 @@ def carene_polar():
     boat = read_boat(ROOT / "data" / "boat.toml")
     table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
     t1 = time.perf_counter()
-    vpp = VPP(boat, table)             # the process's first: CasADi loads its solver plugins
+    vpp = VPP(boat, table)             # the first on this table: CasADi derives its splines
     t2 = time.perf_counter()
     t_rebuild = median_time(lambda: VPP(boat, table), 5)
     tws, twa = list(np.arange(4.0, 22.0, 2.0)), list(np.linspace(30.0, 180.0, 31))
@@ -76,8 +76,8 @@ def main() -> None:
     n = len(polar)
     print("carene VPP, First Class 8 on the Delft hull, 9 TWS x 31 TWA")
     print(f"  tabulate the hull      {t['tabulate']:8.2f} s")
-    print(f"  build the NLP          {t['build']:8.2f} s (the process's first; "
-          f"{1e3 * t['rebuild']:.0f} ms for each boat after it)")
+    print(f"  build the NLP          {t['build']:8.2f} s (the first on this hull table, which "
+          f"CasADi differentiates; {1e3 * t['rebuild']:.0f} ms for each boat after it)")
     print(f"  first polar            {t['first']:8.2f} s (builds the derivative functions)")
     print(f"  solve {n} points       {t['solve']:8.2f} s (median of five), "
           f"{1e3 * t['solve'] / n:.2f} ms a point, {int(polar['converged'].sum())} converged")
@@ -89,7 +89,8 @@ def main() -> None:
     print(f"python-vpp 1.0.0, YD-41 example, {m} points: {dt:.2f} s, {1e3 * dt / m:.1f} ms a point")
     per = dt / m
     print(f"time per point, python-vpp / carene: {per / (t['solve'] / n):.0f}x; counting "
-          f"the first build and first polar: {per / ((t['build'] + t['first']) / n):.0f}x")
+          f"the first build on the table and the first polar: "
+          f"{per / ((t['build'] + t['first']) / n):.0f}x")
 
 
 if __name__ == "__main__":
