@@ -27,7 +27,7 @@ from .campaign import Tank
 from .planner import Plan
 
 __all__ = ["RunSheet", "order_configurations", "run_time_s", "schedule", "RUN_SHEET_COLUMNS",
-           "validate_run_sheet", "EXTRA_BLOCKS", "outside_plan"]
+           "validate_run_sheet", "EXTRA_BLOCKS", "outside_plan", "in_block"]
 
 RUN_SHEET_COLUMNS = ["run", "config", "speed_mps", "heel_deg", "trim_deg", "leeway_deg",
                      "displacement_kg", "change", "start_h", "day"]
@@ -41,6 +41,14 @@ def outside_plan(change) -> np.ndarray:
     """Mask of the runs outside the plan (Prohaska and upright-curve blocks) by their
     ``change`` cells; they stand outside the plan's levels and its fit."""
     return pd.Series(change).astype(str).str.startswith(EXTRA_BLOCKS).to_numpy()
+
+
+def in_block(change, block: str) -> np.ndarray:
+    """Mask of the runs of one block outside the plan (``"prohaska"`` or ``"upright curve"``,
+    :data:`EXTRA_BLOCKS`) by their ``change`` cells."""
+    if block not in EXTRA_BLOCKS:
+        raise ValueError(f"no block {block!r}; the blocks are {', '.join(EXTRA_BLOCKS)}")
+    return pd.Series(change).astype(str).str.startswith(block).to_numpy()
 
 
 def run_time_s(speed_mps, tank: Tank):

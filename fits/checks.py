@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from carene.doe.properties import model_matrix
-from carene.doe.schedule import outside_plan
+from carene.doe.schedule import in_block, outside_plan
 
 __all__ = ["CheckReport", "check_runs", "robust_sigma", "unflagged"]
 
@@ -167,7 +167,7 @@ def check_runs(frame: pd.DataFrame, factors, k_sigma: float = 6.0,
     keep = prior & (np.abs(resid) <= threshold)
     out = flags.copy()
     out[rows[~keep & (flags[rows] == "")]] = "outlier"
-    curve = np.flatnonzero(change.str.startswith("upright curve").to_numpy() & (out == ""))
+    curve = np.flatnonzero(in_block(change, "upright curve") & (out == ""))
     if len(curve) >= 6:
         t = np.log(frame["speed_mps"].to_numpy(float)[curve])
         resid, sig = _robust_deleted_residuals(_hat_basis(t), logd[curve],

@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from carene.doe.factors import CAMPAIGN_FACTORS, Factor
+from carene.doe.schedule import in_block
 from .checks import unflagged
 from .effects import EffectsFit, fit_effects
 
@@ -276,7 +277,7 @@ def upright_curve(frame: pd.DataFrame, scale: str = "ship") -> dict | None:
     need = {"change", "flag", "speed_mps" + suffix, ct_col}
     if not need <= set(frame.columns):
         return None
-    use = frame["change"].astype(str).str.startswith("upright curve").to_numpy() & unflagged(frame)
+    use = in_block(frame["change"], "upright curve") & unflagged(frame)
     if use.sum() < 4:
         return None
     runs = frame[use]

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from carene.doe.schedule import in_block
 from .checks import CheckReport, check_runs, unflagged
 from .prohaska import ProhaskaResult, prohaska, prohaska_outliers
 from .scaling import ScaleSettings, model_coefficients, prohaska_points, to_full_scale
@@ -78,7 +79,7 @@ def _line_points(frame: pd.DataFrame, coeffs: pd.DataFrame, rows: np.ndarray) ->
     happens to be slow and upright only leaves the Prohaska fit and is judged by the effects
     check like any other.
     """
-    dedicated = frame["change"].astype(str).str.startswith("prohaska").to_numpy()[rows]
+    dedicated = in_block(frame["change"], "prohaska")[rows]
     if dedicated.sum() >= 4:
         rows, dedicated = rows[dedicated], dedicated[dedicated]
     if len(rows) < 4:

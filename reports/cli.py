@@ -168,6 +168,8 @@ def plan_summary(plan, sheet=None) -> dict:
 
 
 def print_plan(plan, sheet=None) -> None:
+    from carene.doe.schedule import in_block
+
     d = plan.diagnostics
     names = [f.name for f in plan.factors]
     label = plan.kind + ("" if plan.orthogonal else "  [NOT ORTHOGONAL]")
@@ -204,8 +206,8 @@ def print_plan(plan, sheet=None) -> None:
     if sheet is not None:
         c = sheet.changes
         n_ref = int(sheet.table["change"].str.startswith("reference").sum())
-        n_pro = int(sheet.table["change"].str.startswith("prohaska").sum())
-        n_cur = int(sheet.table["change"].str.startswith("upright curve").sum())
+        n_pro = int(in_block(sheet.table["change"], "prohaska").sum())
+        n_cur = int(in_block(sheet.table["change"], "upright curve").sum())
         console.print(f"[bold]run sheet[/bold]: {len(sheet.table)} carriage runs "
                       f"({d.runs} configurations + {n_ref} reference runs"
                       + (f" + {n_pro} Prohaska runs" if n_pro else "")

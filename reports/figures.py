@@ -56,12 +56,14 @@ def plan_projections(plan):
 
 def run_sheet_timeline(table):
     """The run sheet against time, by day: speed of each run, set-up changes and references."""
+    from carene.doe.schedule import in_block
+
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 3.6))
     change = table["change"].astype(str)
-    kinds = {"reference": change.str.startswith("reference"),
-             "prohaska": change.str.startswith("prohaska"),
-             "curve": change.str.startswith("upright curve")}
+    kinds = {"reference": change.str.startswith("reference").to_numpy(),
+             "prohaska": in_block(change, "prohaska"),
+             "curve": in_block(change, "upright curve")}
     test = ~(kinds["reference"] | kinds["prohaska"] | kinds["curve"])
     ax.scatter(table["start_h"][test], table["speed_mps"][test], s=12, c=table["day"][test],
                cmap="tab10", label="test runs")

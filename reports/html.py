@@ -73,6 +73,7 @@ def build_report(folder) -> tuple[str, dict]:
     from carene.doe.campaign import read_campaign
     from carene.doe.planner import make_plan
     from carene.doe.schedule import outside_plan
+    from carene.fits.checks import unflagged
     from carene.fits.effects import fit_effects
     from carene.fits.hull import FittedHull
     from carene.fits.reduction import reduce_measurements
@@ -171,7 +172,7 @@ def build_report(folder) -> tuple[str, dict]:
     if hull_path.exists() and full_path.exists():
         hull = FittedHull.loads(hull_path.read_text())
         full = pd.read_csv(full_path, keep_default_na=False)
-        use = ~outside_plan(full["change"]) & (full["flag"].astype(str) == "").to_numpy()
+        use = ~outside_plan(full["change"]) & unflagged(full)
         data = full[use]
         for resp, model in hull.models.items():
             et = hull.error_tables.get(resp)

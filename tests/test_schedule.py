@@ -102,7 +102,7 @@ def test_upright_curve_block(default_plan, default_campaign):
     """The upright resistance curve: its speeds twice (the second pass reversed, so that a
     zero drifting linearly over the block cancels in each speed's mean), upright, in the
     Prohaska runs' ballast, right after them, before the plan; off-level speeds accepted."""
-    from carene.doe.schedule import outside_plan, validate_run_sheet
+    from carene.doe.schedule import in_block, outside_plan, validate_run_sheet
 
     c = default_campaign
     curve = c.upright_curve
@@ -123,4 +123,8 @@ def test_upright_curve_block(default_plan, default_campaign):
     # each repeat is the same configuration
     assert t.loc[cur].groupby("speed_mps")["config"].nunique().eq(1).all()
     assert np.array_equal(outside_plan(t["change"]), pro | cur)
+    assert np.array_equal(in_block(t["change"], "upright curve"), cur)
+    assert np.array_equal(in_block(t["change"], "prohaska"), pro)
+    with pytest.raises(ValueError, match="no block 'reference'"):
+        in_block(t["change"], "reference")
     validate_run_sheet(t, c.factors)      # 0.8, 1.125 m/s ... are not speed levels
