@@ -16,9 +16,8 @@ Heel is bounded by the boat's limit: above it the optimum depowers (reef, flat).
 solved along each true wind speed from a warm start at the previous angle, and again from a
 cold start where a branch may have been lost; then backwards, where the next angle sits on
 the other side of a heel bound (upright or the limit), from that neighbour (two optima can
-coexist there). The
-faster converged solution is kept and every point carries its solver's status — a point that
-did not converge says so and is never replaced by a guess.
+coexist there). The faster converged solution is kept and every point carries its solver's
+status — a point that did not converge says so and is never replaced by a guess.
 
 The hull force source here is the Delft hull (or a fitted one), made differentiable by
 tabulating it at full scale on a grid of speed, heel, leeway and rudder angle (trim level,
@@ -366,14 +365,13 @@ class VPP:
         self.ubx = [b["speed_mps"][1], min(s.max_heel_deg, b["heel_deg"][1]), b["leeway_deg"][1],
                     b["rudder_deg"][1], 1.0, 1.0, 1.0]
 
-    def _limits(self, x) -> tuple:
-        """Which of heel, reef, flat and crew sit at their limits (the branch a point is on)."""
-        return tuple(abs(x[i] - lim) < 1e-6
-                     for i, lim in ((1, self.ubx[1]), (4, 1.0), (5, 1.0), (6, 1.0)))
-
     def _heel_bound(self, x) -> int:
         """-1 upright (heel at its lower bound), +1 at the heel limit, 0 between."""
         return 1 if abs(x[1] - self.ubx[1]) < 1e-6 else -1 if abs(x[1] - self.lbx[1]) < 1e-6 else 0
+
+    def _limits(self, x) -> tuple:
+        """Which of heel, reef, flat and crew sit at their limits (the branch a point is on)."""
+        return (self._heel_bound(x) == 1,) + tuple(abs(x[i] - 1.0) < 1e-6 for i in (4, 5, 6))
 
     def _branch_may_change(self, a, b) -> bool:
         return abs(b[0] - a[0]) > 0.1 * max(a[0], 1e-6) or self._limits(a) != self._limits(b)
@@ -456,9 +454,9 @@ class VPP:
         Along each TWS every point starts warm from a secant predictor of the previous
         converged ones, and cold where a branch may have been lost (see :meth:`point`); then,
         backwards, a point next to one on the other side of a heel bound (upright, or the
-        limit) starts again from it (the faster is kept). A point that failed is tried again from every converged
-        neighbour (along TWA and across TWS) by SQP, and only then by IPOPT; if none
-        converges it keeps its failed status.
+        limit) starts again from it (the faster is kept). A point that failed is tried again
+        from every converged neighbour (along TWA and across TWS) by SQP, and only then by
+        IPOPT; if none converges it keeps its failed status.
         """
         grid = {}
         for tws in tws_kn:
