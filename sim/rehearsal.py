@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from carene.inputs import InputError
+
 __all__ = ["Candidate", "candidate_plans", "PerturbedHull", "RehearsalJob", "rehearse_job",
            "rehearse", "pareto_front", "pick_plan", "Rehearsal"]
 
@@ -210,7 +212,7 @@ def rehearse_job(job: RehearsalJob) -> dict:
     """Run the chain for one job and measure it against its truth. Returns a flat record."""
     import carene
     from carene.doe.planner import Plan
-    from carene.sim.tank import TankFaults, compare_to_truth, tow_run_sheet
+    from carene.sim.tank import BoundaryLayer, TankFaults, compare_to_truth, tow_run_sheet
 
     c = job.campaign
     # A Plan carrying the candidate's configurations: the run sheet only needs those.
@@ -221,13 +223,22 @@ def rehearse_job(job: RehearsalJob) -> dict:
     vt = c.virtual_tank
     faults = TankFaults.perfect(vt.get("water_temp_C", 15.0), c.tank.water) if job.perfect \
         else TankFaults.from_campaign({**vt, "water": c.tank.water}, job.seed)
-    measured, _ = tow_run_sheet(sheet.table, hull_model, faults)
-    red = carene.reduce(c, measured)
+    # towed as the campaign says its model is stimulated, as `carene tank` tows it: an
+    # unstimulated model's laminar friction is part of what the rehearsal has to show
+    measured, _ = tow_run_sheet(sheet.table, hull_model, faults, BoundaryLayer.from_campaign(c))
     n_conf = len(np.unique(np.asarray(job.candidate.codes), axis=0))
     rec = {"plan": job.candidate.label, "source": job.candidate.source,
            "order": job.candidate.order, "seed": job.seed,
            "truth": job.truth, "configurations": n_conf, "carriage_runs": len(sheet.table),
-           "hours": sheet.total_h, "days": sheet.days, "form_factor": red.form_factor}
+           "hours": sheet.total_h, "days": sheet.days}
+    try:
+        # the reduction refuses what a real tank's file would be refused for (a laminar
+        # model's 1 + k out of band): the plan's record says so
+        red = carene.reduce(c, measured)
+    except ValueError as e:
+        rec["error"] = str(e)
+        return rec
+    rec["form_factor"] = red.form_factor
     try:
         hull = carene.fit_hull(red, c, order=job.candidate.order, responses=_RESPONSES,
                                folds=job.folds, store="asked", aliased=True)
@@ -362,6 +373,10 @@ def rehearse(campaign, candidates, seeds=(1, 2, 3, 4), boat=None, perturbed: boo
     parallel_map(rehearse_job, [jobs[i] for i in todo], workers, scheduler,
                  (lambda k: on_done(todo[k])) if on_done else None, keep)
     runs = pd.DataFrame(records)
+    if "error" in runs and runs["error"].notna().all():
+        # no plan went through the chain: nothing to rank, and the reason is the campaign's
+        raise InputError(f"no rehearsed plan could be reduced and fitted: {runs['error'].iloc[0]}",
+                         getattr(campaign, "source", None))
     return Rehearsal(runs, summarise(runs))
 
 

@@ -184,3 +184,27 @@ def test_rehearsed_polar_sails_the_hulls_own_pitch_moment():
         c, cand, 1, boat=boat, perfect=True, tws_kn=(10.0,), twa_deg=(45.0, 90.0, 135.0)))
     assert rec["polar_converged"] == rec["polar_inside"] == 3
     assert rec["polar_max %"] < 1.0
+
+
+def test_rehearsal_tows_the_model_as_the_campaign_stimulates_it(small):
+    """The rehearsal tows with the campaign's boundary layer, as `carene tank` does: a model
+    declared unstimulated (``turbulence_stimulation = "none"``) runs laminar over its keel and
+    rudder (Re below 5e5 at model scale), Prohaska reads a 1 + k out of the reduction's band
+    (0.67 for the true 1.08, README), and the rehearsal says so instead of ranking plans on a
+    tow the tank would not make. It used to tow every campaign stimulated (1 + k = 1.08)."""
+    from carene.doe.campaign import parse_campaign
+    from carene.inputs import InputError
+    from carene.sim import rehearsal
+
+    path, c = small
+    text = re.sub(r"^turbulence_stimulation = .*$", 'turbulence_stimulation = "none"',
+                  path.read_text(), count=1, flags=re.M)
+    laminar = parse_campaign(text, str(path))
+    assert laminar.model.turbulence_stimulation == "none"
+    cand = rehearsal.candidate_plans(laminar, budgets=())[0][0]
+    rec = rehearsal.rehearse_job(rehearsal.RehearsalJob(laminar, cand, 1, perfect=True))
+    assert "1 + k" in rec["error"] and "laminar" in rec["error"] and "form_factor" not in rec
+    stimulated = rehearsal.rehearse_job(rehearsal.RehearsalJob(c, cand, 1, perfect=True))
+    assert "error" not in stimulated and abs(stimulated["form_factor"] - 1.08) < 1e-3
+    with pytest.raises(InputError, match="no rehearsed plan"):
+        rehearsal.rehearse(laminar, [cand], seeds=(1,), perturbed=False, workers=1, perfect=True)
