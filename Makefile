@@ -5,7 +5,14 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+COMPILED := $(VENV)/.compiled
 DEMO := build/demo
+# carene's modules, compiled to bytecode (__pycache__) as pip compiles an installed package's:
+# the editable install runs them from the worktree, and where PYTHONDONTWRITEBYTECODE is set
+# nothing else compiles them, so every command compiled carene again (0.2 s of `carene fit`).
+# A module edited since is compiled again here (compileall compares the source's mtime), and
+# Python never runs a stale one: it checks that mtime on import.
+SOURCES := $(wildcard carene/*.py doe/*.py fits/*.py sim/*.py reports/*.py data/*.py)
 
 .PHONY: demo test bench clean
 
@@ -15,7 +22,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
-demo: $(STAMP)
+$(COMPILED): $(STAMP) $(SOURCES)
+	$(BIN)/python -m compileall -q carene doe fits sim reports data
+	touch $(COMPILED)
+
+demo: $(COMPILED)
 	$(BIN)/carene init $(DEMO) --force
 	$(BIN)/carene plan $(DEMO)/campaign.toml --out $(DEMO)/plan.csv --force
 	$(BIN)/carene tank $(DEMO)/campaign.toml $(DEMO)/plan.csv --out $(DEMO)/measured.csv --truth $(DEMO)/truth.csv --force
@@ -27,10 +38,10 @@ demo: $(STAMP)
 
 # The suite on every core, up to four (pytest-xdist; a file's tests stay in one worker, so
 # that its module fixtures are built once): 2 cores take it in about two minutes.
-test: $(STAMP)
+test: $(COMPILED)
 	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadfile
 
-bench: $(STAMP)
+bench: $(COMPILED)
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
 	$(BIN)/python benchmarks/bench_plan.py
 	$(BIN)/python benchmarks/bench_delft.py

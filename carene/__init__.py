@@ -17,12 +17,10 @@ the ``carene`` command line), :mod:`carene.data` (embedded defaults and public d
 :mod:`carene.inputs` (reading the files a person writes).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("carene")
-except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-    __version__ = "0.0.0"
+#: carene's version: the one source of it (pyproject.toml reads it from here, so that the
+#: installed package's metadata says the same); a constant, since looking it up in the
+#: metadata (importlib.metadata) was 0.03 s of every command's start-up.
+__version__ = "0.1.0"
 
 _API = ("read_campaign", "make_plan", "schedule", "virtual_tank", "read_measurements", "reduce",
         "fit_hull", "load_hull", "read_boat", "hull_table", "sail", "race", "write_report",

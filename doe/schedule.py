@@ -19,12 +19,15 @@ measuring length). Change times are added before a run that changes speed, attit
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from .campaign import Tank
-from .planner import Plan
+
+if TYPE_CHECKING:   # a run sheet is read (carene fit) without the planner's modules
+    from .planner import Plan
 
 __all__ = ["RunSheet", "order_configurations", "run_time_s", "schedule", "RUN_SHEET_COLUMNS",
            "RUDDER_COLUMN", "BLOCK_COLUMN", "BLOCKS", "sheet_columns", "validate_run_sheet",

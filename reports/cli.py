@@ -20,6 +20,7 @@ from carene.artefacts import artefact_path, artefact_text  # noqa: E402
 from carene.inputs import InputError, read_csv  # noqa: E402,F401
 from carene.outputs import check_outputs, to_csv  # noqa: E402,F401
 from carene.reports import console as show, options as opt  # noqa: E402
+from carene.reports.coercion import CommandGroup  # noqa: E402
 from carene.reports.console import console, figure, finish, progress  # noqa: E402
 from carene.reports.options import blame, fail  # noqa: E402
 from carene.sim import summaries as sim_summaries  # noqa: E402
@@ -33,9 +34,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     # Help texts as written: "[hull] and [tank]" and "a:b:step" are not markup.
     rich_markup_mode=None,
+    cls=CommandGroup,   # options coerced without pydantic where the answer is certain
 )
 simulate_app = typer.Typer(help="Sail the hull in time: the reference paper's two-boat race, "
-                           "a tack.", no_args_is_help=True)
+                           "a tack.", no_args_is_help=True, cls=CommandGroup)
 app.add_typer(simulate_app, name="simulate")
 
 NO_TANK = "the campaign has no [tank] section: a run sheet needs the tank's times"
