@@ -24,6 +24,7 @@ Sources
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations
 from math import comb, prod
 
@@ -186,11 +187,20 @@ def contrasts(s: int) -> np.ndarray:
     Normalised Helmert contrasts: columns orthogonal to the constant and to each other, with
     ``C.T @ C = s I``, so that over a full factorial each model column has squared norm N.
     """
+    return _contrasts(int(s)).copy()
+
+
+@lru_cache(maxsize=64)
+def _contrasts(s: int) -> np.ndarray:
+    """:func:`contrasts`, computed once per ``s`` and read-only (a fit asks for them a few
+    thousand times: 0.05 s of `carene fit`)."""
     c = np.zeros((s, s - 1))
     for j in range(1, s):
         c[:j, j - 1] = -1.0
         c[j, j - 1] = float(j)
-    return c / np.sqrt((c**2).mean(axis=0))
+    c = c / np.sqrt((c**2).mean(axis=0))
+    c.flags.writeable = False
+    return c
 
 
 def polynomial_contrasts(values, degree: int) -> np.ndarray:
@@ -223,7 +233,7 @@ def term_contrasts(levels, term, order3_degree: int | None = None, values=None) 
     for i in term:
         s = levels[i]
         if order3_degree is None or len(term) < 3 or order3_degree >= s - 1:
-            out.append(contrasts(s))
+            out.append(_contrasts(s))
         else:
             out.append(polynomial_contrasts(np.arange(s) if values is None else values[i],
                                             order3_degree))

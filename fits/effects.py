@@ -313,6 +313,16 @@ def _design(codes, levels, order, smooth=None):
     return np.hstack(blocks), spans
 
 
+def _contract(c, table, k):
+    """``np.moveaxis(np.tensordot(c, table, axes=([1], [k])), 0, k)``: the contrasts ``c``
+    applied along axis ``k``, by the very ``np.dot`` tensordot makes (the same operands, so
+    the same bits) without its bookkeeping (2 300 calls were 0.04 s of `carene fit`)."""
+    shape = table.shape
+    bt = np.moveaxis(table, k, 0).reshape(shape[k], -1)
+    out = np.dot(c, bt).reshape((c.shape[0],) + shape[:k] + shape[k + 1:])
+    return np.moveaxis(out, 0, k)
+
+
 def _tables_from_coef(coef, spans, levels, smooth=None):
     degree, values = smooth or (None, None)
     tables = {}
@@ -320,8 +330,7 @@ def _tables_from_coef(coef, spans, levels, smooth=None):
         bases = term_contrasts(levels, t, degree, values)
         table = coef[a:b].reshape([c.shape[1] for c in bases])
         for k, c in enumerate(bases):
-            table = np.tensordot(c, table, axes=([1], [k]))
-            table = np.moveaxis(table, 0, k)
+            table = _contract(c, table, k)
         tables[t] = table
     return tables
 
@@ -434,8 +443,10 @@ def _symmetric_stage(q_values: tuple, m_values: tuple, pair: tuple, order: int, 
     flipped = uniq.copy()
     for i in pair:
         flipped[:, i] = m_levels[i] - 1 - flipped[:, i]
-    index = {tuple(u): k for k, u in enumerate(uniq)}
-    image = np.array([index[tuple(u)] for u in flipped])
+    # Rows by their index on the grid of levels: np.unique sorted them lexicographically,
+    # that is by this index, so each image is found by bisection.
+    keys = np.ravel_multi_index(tuple(uniq.T), m_levels)
+    image = np.searchsorted(keys, np.ravel_multi_index(tuple(flipped.T), m_levels))
     rep = np.flatnonzero(np.arange(len(uniq)) <= image)
     weight = counts[rep] + np.where(image[rep] != rep, counts[image[rep]], 0)
     basis = _sign_basis(m_levels, pair, order, sign)
@@ -609,6 +620,9 @@ def fit_effects_many(factors, x, ys, order: int, symmetry="none", method: str = 
             fitted_tables = [(float(coef[0, k]), _tables_from_coef(coef[:, k], spans, levels,
                                                                   smooth_m))
                              for k in range(len(cols))]
+        # The runs' codes on the model's levels: the mirrored data's first rows are the runs.
+        fit_codes = np.ascontiguousarray(codes[:len(x)])
+        at_runs = tuple(fit_codes.T)
         for k, r in enumerate(members):
             mean, tables = fitted_tables[k]
             if pair:
@@ -617,8 +631,8 @@ def fit_effects_many(factors, x, ys, order: int, symmetry="none", method: str = 
             model = EffectsFit(fac, r, order, sym if pair else "none", mean, tables, kind, [],
                                int(len(y)), n_parameters(q_levels, order, order3_degree),
                                int(rank), y, np.zeros_like(y), order3_degree=order3_degree)
-            model._fit_codes = _codes(fac, x)
-            model.fitted = model.grid()[tuple(model._fit_codes.T)]
+            model._fit_codes = fit_codes
+            model.fitted = model.grid()[at_runs]
             results[r] = model
     if diagnostics and names:
         # What the plan cannot estimate is judged on the runs as tested (the quarter),
