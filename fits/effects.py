@@ -317,10 +317,12 @@ def _contract(c, table, k):
     """``np.moveaxis(np.tensordot(c, table, axes=([1], [k])), 0, k)``: the contrasts ``c``
     applied along axis ``k``, by the very ``np.dot`` tensordot makes (the same operands, so
     the same bits) without its bookkeeping (2 300 calls were 0.04 s of `carene fit`)."""
-    shape = table.shape
-    bt = np.moveaxis(table, k, 0).reshape(shape[k], -1)
-    out = np.dot(c, bt).reshape((c.shape[0],) + shape[:k] + shape[k + 1:])
-    return np.moveaxis(out, 0, k)
+    shape, nd = table.shape, table.ndim
+    if k:   # axis k first, as tensordot transposes it (moveaxis's checks cost as much again)
+        table = table.transpose((k, *range(k), *range(k + 1, nd)))
+    out = np.dot(c, table.reshape(shape[k], -1)).reshape((c.shape[0],) + shape[:k]
+                                                         + shape[k + 1:])
+    return out.transpose((*range(1, k + 1), 0, *range(k + 1, nd))) if k else out
 
 
 def _tables_from_coef(coef, spans, levels, smooth=None):

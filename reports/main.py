@@ -234,4 +234,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    sys.exit(main())
+    """The ``carene`` script: :func:`main`, its status the process's.
+
+    The collector is told that what is alive at the end needs no collecting (``gc.freeze``):
+    the interpreter's exit would otherwise walk every object of numpy and pandas once more
+    (0.05-0.09 s of `carene fit`, measured; the objects are freed at exit as before, and
+    exit handlers run)."""
+    import gc
+
+    status = main()
+    gc.freeze()
+    sys.exit(status)
