@@ -11,6 +11,11 @@
    10-fold cross-validation, the symmetric two-stage fit) at orders 3 and 2, against the
    goals of issue 20 (3 s and 1 s), and how the fit's time grows with the runs (1e3, 1e4, 1e5)
    and the parameters (orders 1 to 3).
+4. The commands end to end, each a fresh process (median of 5, wall and CPU, the load
+   average beside): ``carene fit`` of the demo's files at orders 2 and 3 against the goals
+   (1 s and 3 s) and ``carene --help`` against its 0.3 s, beside the peer in the same run: a
+   fresh process that reads the same CSV with pandas and fits one response (drag) by
+   statsmodels OLS, order 2, in sample only.
 
 One BLAS thread, as the command line runs (``reports/cli.py``: the campaign's matrices are
 small and OpenBLAS's threads spin against other work on a loaded machine).
@@ -108,6 +113,64 @@ def fit_hull_figures(c) -> None:
               f"{t_sm / (first / 77):.1f}x  [{load_average()}]")
 
 
+def _compiled() -> str:
+    """Whether carene's modules have bytecode as fresh as their sources (`make` compiles
+    them; without it every command compiles carene again, about 0.2 s)."""
+    import importlib.util
+
+    sources = [p for d in ("carene", "doe", "fits", "sim", "reports") for p in (ROOT / d).glob("*.py")]
+    stale = [p for p in sources if not Path(importlib.util.cache_from_source(str(p))).exists()
+             or Path(importlib.util.cache_from_source(str(p))).stat().st_mtime
+             < p.stat().st_mtime]
+    return "carene's bytecode compiled" if not stale else \
+        f"{len(stale)} of carene's modules without fresh bytecode (run `make .venv/.compiled`)"
+
+
+STATSMODELS_PEER = """
+import sys
+import pandas as pd
+import statsmodels.formula.api as smf
+f = pd.read_csv(sys.argv[1])
+f = f[f["block"].isin(["plan", "reference"]) & f["flag"].isna()]   # the runs carene fits
+names = ["speed_mps", "heel_deg", "trim_deg", "leeway_deg", "displacement_kg"]
+rhs = " + ".join(f"C({n}, Sum)" for n in names)
+fit = smf.ols(f"drag_N_ship ~ ({rhs})**2", data=f).fit()
+assert len(fit.fittedvalues) == 548, len(fit.fittedvalues)
+"""
+
+
+def command_figures(repeats: int = 5) -> None:
+    """`carene fit` and `carene --help` end to end against their goals, and the peer."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from timing import command_times
+
+    carene = str(Path(sys.executable).with_name("carene"))
+    with tempfile.TemporaryDirectory() as d:
+        full = Path(d) / "fullscale.csv"
+        subprocess.run([carene, "scale", str(ROOT / "data" / "campaign.toml"),
+                        str(ROOT / "data" / "measured.csv"), "--out", str(full)], check=True,
+                       stdout=subprocess.DEVNULL)   # the demo's fullscale.csv (one-off)
+        print(f"the commands end to end, fresh processes, median of {repeats} "
+              f"({_compiled()}; {load_average()} at the start):")
+        for order, goal in ((2, 1.0), (3, 3.0)):
+            wall, cpu = command_times([carene, "fit", str(ROOT / "data" / "campaign.toml"),
+                                       str(full), "--order", str(order), "--out",
+                                       str(Path(d) / "hull.json"), "--force"], repeats)
+            print(f"  `carene fit … --order {order}` {wall:6.3f} s wall, {cpu:.3f} s CPU; "
+                  f"{against_goal(wall, goal)} (wall), {against_goal(cpu, goal)} (CPU)  "
+                  f"[{load_average()}]")
+        wall, cpu = command_times([carene, "--help"], repeats)
+        print(f"  `carene --help`            {wall:6.3f} s wall, {cpu:.3f} s CPU; "
+              f"{against_goal(wall, 0.3)} (wall)  [{load_average()}]")
+        wall, cpu = command_times([sys.executable, "-c", STATSMODELS_PEER, str(full)], repeats)
+        print(f"  peer in this run: pandas + statsmodels OLS of one response (drag, order 2, "
+              f"in sample), a fresh process: {wall:.3f} s wall, {cpu:.3f} s CPU  "
+              f"[{load_average()}]")
+
+
 def growth(c) -> None:
     """The fit's time against runs and parameters (one response, no symmetry)."""
     from carene.fits.effects import fit_effects
@@ -142,6 +205,8 @@ def main() -> None:
     compare("synthetic campaign", c.factors, xs, ys, 3, 3)
     del names
 
+    print()
+    command_figures()
     print()
     fit_hull_figures(c)
     growth(c)
