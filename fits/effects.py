@@ -350,14 +350,22 @@ def _cell_means(codes, ys):
     return uniq, counts, ybar
 
 
-def _weighted_lstsq(codes, ys, levels, order, smooth=None):
+def _weighted_lstsq(codes, ys, levels, order, smooth=None, grid_values=None):
     """Least squares over distinct configurations weighted by their counts: the same
     solution as over every run (repeated rows), at the cost of one pass over the data;
     minimum norm where the design is rank-deficient. ``ys`` holds one response a column
     (runs x responses): the responses share one factorisation. Returns coefficients
-    (parameters x responses), spans, rank."""
+    (parameters x responses), spans, rank.
+
+    ``grid_values`` (the levels' values, a tuple of tuples): the design's rows are taken
+    from the design on the whole grid of levels (:func:`_grid_design`, kept between calls)
+    instead of being built again; each row is the same product of contrasts either way."""
     uniq, counts, ybar = _cell_means(codes, ys)
-    xu, spans = _design(uniq, levels, order, smooth)
+    if grid_values is not None:
+        grid, spans = _grid_design(grid_values, order, smooth[0] if smooth else None, True)
+        xu = grid[np.ravel_multi_index(tuple(uniq.T), levels)]
+    else:
+        xu, spans = _design(uniq, levels, order, smooth)
     sw = np.sqrt(counts)
     coef, _, rank, _ = np.linalg.lstsq(xu * sw[:, None], ybar * sw[:, None], rcond=None)
     return coef, spans, int(rank)
@@ -459,12 +467,16 @@ def _symmetric_stage(q_values: tuple, m_values: tuple, pair: tuple, order: int, 
 
 
 @lru_cache(maxsize=8)
-def _grid_design(q_values: tuple, order: int, degree):
-    """The quarter model's design on its whole grid of levels (the first stage's values)."""
+def _grid_design(q_values: tuple, order: int, degree, with_spans: bool = False):
+    """The quarter model's design on its whole grid of levels (the first stage's values),
+    rows in the order of ``np.ravel_multi_index``; and its spans, ``with_spans``."""
     levels = [len(v) for v in q_values]
     g_codes = np.indices(levels).reshape(len(levels), -1).T
     smooth = (degree, [list(v) for v in q_values]) if degree else None
-    return _design(g_codes, levels, order, smooth)[0]
+    design, spans = _design(g_codes, levels, order, smooth)
+    if with_spans:
+        return design, spans
+    return design
 
 
 def _averages(codes, levels, y, order):
@@ -604,12 +616,13 @@ def fit_effects_many(factors, x, ys, order: int, symmetry="none", method: str = 
                 # at untested configurations of the paper's 128-run plan.) The smooth
                 # order-3 restriction belongs to the quarter's fit; the symmetric model
                 # through its values takes full tables, which hold it exactly.
-                if first_stage is None:
-                    first_stage = _weighted_lstsq(q_codes, Y, q_levels, order, smooth_q)
-                coef_q, _, rank = first_stage
                 q_values = tuple(tuple(float(v) for v in f.levels) for f in factors)
+                if first_stage is None:
+                    first_stage = _weighted_lstsq(q_codes, Y, q_levels, order, smooth_q,
+                                                  q_values)
+                coef_q, _, rank = first_stage
                 m_values = tuple(tuple(float(v) for v in f.levels) for f in fac)
-                g_y = _grid_design(q_values, order, order3_degree) @ coef_q[:, cols]
+                g_y = _grid_design(q_values, order, order3_degree, True)[0] @ coef_q[:, cols]
                 inv, counts, rep, basis, spans, solver = _symmetric_stage(
                     q_values, m_values, pair, order, -1.0 if sym == "odd" else 1.0)
                 g_ya = np.vstack([g_y, -g_y if sym == "odd" else g_y])
