@@ -66,7 +66,10 @@ def _path(info, value, param, ctx):
         value = Path(value)
     if not isinstance(value, Path):
         return _UNSURE
-    return coerce_cli_path(value, info, path_type=Path, param=param, ctx=ctx)
+    try:
+        return coerce_cli_path(value, info, path_type=Path, param=param, ctx=ctx)
+    except ValueError:   # an embedded NUL: typer's adapter turns it into its own message
+        return _UNSURE
 
 
 def _certain(descriptor, value, param, ctx):

@@ -18,7 +18,7 @@ typer_coercion = pytest.importorskip("typer._coercion")
 #: typer (signs, spaces, underscores, exponents, words, out of range, empty).
 TEXTS = ["0", "7", "-3", "007", "-0", "12345678901234567890", "2.5", "-1.25", "10.0", "+7",
          " 7", "7 ", "1_000", "1e3", ".5", "5.", "inf", "nan", "abc", "", "0x10", "true",
-         "no", "1,2", "4:20:2", "hull.json", "-", "~/a b", "１２"]
+         "no", "1,2", "4:20:2", "hull.json", "-", "~/a b", "１２", "a\x00b"]
 #: Values that are not text: a command's defaults and what click passes for flags and lists.
 VALUES = [0, 1, 10, -1, 2.0, 5.5, True, False, ("a.toml", "b.toml"), ["x.json"], ()]
 
