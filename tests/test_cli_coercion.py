@@ -123,6 +123,11 @@ def test_help_imports_nothing_heavy(args):
     assert _imported(args, HEAVY + ("numpy", "pandas")) == []
 
 
+def test_init_imports_nothing_heavy(tmp_path):
+    """`carene init` copies the embedded files: no numpy or pandas either."""
+    assert _imported(["init", tmp_path / "d"], HEAVY + ("numpy", "pandas")) == []
+
+
 def test_fit_imports_only_numpy_and_pandas(tmp_path):
     """`carene fit` reads its CSV with pandas and fits with numpy: no CasADi, matplotlib,
     scipy, pydantic (the option parsing) or the planner's threadpoolctl."""
