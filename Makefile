@@ -9,7 +9,8 @@ COMPILED := $(VENV)/.compiled
 DEMO := build/demo
 # carene's modules, compiled to bytecode (__pycache__) as pip compiles an installed package's:
 # the editable install runs them from the worktree, and where PYTHONDONTWRITEBYTECODE is set
-# nothing else compiles them, so every command compiled carene again (0.2 s of `carene fit`).
+# nothing else compiles them, so every command compiled carene again (0.03-0.05 s of
+# `carene fit`, measured alternated on the 2-core machine at load average 1.5-3).
 # A module edited since is compiled again here (compileall compares the source's mtime), and
 # Python never runs a stale one: it checks that mtime on import.
 SOURCES := $(wildcard carene/*.py doe/*.py fits/*.py sim/*.py reports/*.py data/*.py)
