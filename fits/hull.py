@@ -124,6 +124,25 @@ def _folds(groups: np.ndarray, k: int, seed: int) -> np.ndarray:
     return np.array([fold_of[g] for g in groups])
 
 
+def _held_out(model, x, test, on_grid: dict) -> np.ndarray:
+    """``model.predict(x[test])``. Where every run lies exactly on the model's levels (what
+    a fit of a plan's runs has), that is the model's grid at the runs' codes, to the bit:
+    each point's interpolation weights are exactly 1 at its own corner and 0 elsewhere,
+    and adding zeros is exact. Those codes are found once per set of levels
+    (``on_grid``: levels -> the runs' codes, or None where a run is off them); 140 calls of
+    the interpolation were 0.03 s of `carene fit`."""
+    key = model.factors
+    if key not in on_grid:
+        codes = np.stack([f.codes(x[:, i]) for i, f in enumerate(key)], axis=1)
+        exact = all(np.array_equal(np.asarray(f.levels, float)[codes[:, i]], x[:, i])
+                    for i, f in enumerate(key))
+        on_grid[key] = codes if exact else None
+    codes = on_grid[key]
+    if codes is None:
+        return model.predict(x[test])
+    return model.grid()[tuple(codes[test].T)]
+
+
 def error_table(factors, x, y, order: int, symmetry: str, groups=None, folds: int = 10,
                 seed: int = 0, precision: float | None = None, response: str = "response",
                 method: str = "auto", order3_degree: int | None = None) -> ErrorTable:
@@ -162,6 +181,7 @@ def error_tables(factors, x, ys, order: int, symmetry, groups=None, folds: int =
     sat = {r: [] for r in names}
     n_fold = len(np.unique(fold))
     total, done = order * (n_fold + 1), 0
+    on_grid: dict = {}
     for o in range(1, order + 1):
         fits = fit_effects_many(factors, x, ys, o, sym, method if o == order else "auto",
                                 order3_degree=order3_degree)
@@ -174,7 +194,7 @@ def error_tables(factors, x, ys, order: int, symmetry, groups=None, folds: int =
                                     sym, "auto", order3_degree=order3_degree,
                                     diagnostics=False)
             for r in names:
-                pred[r][test] = held[r].predict(x[test])
+                pred[r][test] = _held_out(held[r], x, test, on_grid)
             done += 1
             if progress is not None:
                 progress(done, total, f"order {o}, fold {f + 1} of {n_fold}")
