@@ -126,3 +126,25 @@ def test_the_cached_contrasts_are_the_computed_ones_and_read_only():
         assert _contrasts(s)[0, 0] != 99.0
         with pytest.raises(ValueError):
             _contrasts(s)[0, 0] = 1.0
+
+
+def test_held_out_runs_on_the_levels_are_the_interpolations_answer_to_the_bit():
+    """A held-out run on the model's levels is read from the grid (error_tables' shortcut):
+    the very bits `predict` gives there; a run off the levels (within the codes' tolerance)
+    is interpolated as before."""
+    from carene.doe.factors import Factor
+    from carene.fits.effects import fit_effects
+    from carene.fits.hull import _held_out
+
+    rng = np.random.default_rng(5)
+    factors = [Factor("speed", (1.0, 1.5, 2.25, 3.0)), Factor("heel", (0.0, 10.0, 20.0)),
+               Factor("leeway", (0.0, 2.0, 4.0))]
+    x = np.column_stack([rng.choice(f.levels, 300) for f in factors])
+    y = x[:, 0] ** 2 + 0.01 * x[:, 1] * x[:, 2] + rng.normal(0, 0.01, 300)
+    test = rng.random(300) < 0.3
+    m = fit_effects(factors, x[~test], y[~test], 2, "even")
+    got = _held_out(m, x, test, {})
+    assert got.tobytes() == m.predict(x[test]).tobytes()
+    nudged = x * (1 + 1e-12)
+    got = _held_out(m, nudged, test, {})
+    assert got.tobytes() == m.predict(nudged[test]).tobytes()
