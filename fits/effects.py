@@ -313,6 +313,18 @@ def _design(codes, levels, order, smooth=None):
     return np.hstack(blocks), spans
 
 
+def _contract(c, table, k):
+    """``np.moveaxis(np.tensordot(c, table, axes=([1], [k])), 0, k)``: the contrasts ``c``
+    applied along axis ``k``, by the very ``np.dot`` tensordot makes (the same operands, so
+    the same bits) without its bookkeeping (2 300 calls were 0.04 s of `carene fit`)."""
+    shape, nd = table.shape, table.ndim
+    if k:   # axis k first, as tensordot transposes it (moveaxis's checks cost as much again)
+        table = table.transpose((k, *range(k), *range(k + 1, nd)))
+    out = np.dot(c, table.reshape(shape[k], -1)).reshape((c.shape[0],) + shape[:k]
+                                                         + shape[k + 1:])
+    return out.transpose((*range(1, k + 1), 0, *range(k + 1, nd))) if k else out
+
+
 def _tables_from_coef(coef, spans, levels, smooth=None):
     degree, values = smooth or (None, None)
     tables = {}
@@ -320,8 +332,7 @@ def _tables_from_coef(coef, spans, levels, smooth=None):
         bases = term_contrasts(levels, t, degree, values)
         table = coef[a:b].reshape([c.shape[1] for c in bases])
         for k, c in enumerate(bases):
-            table = np.tensordot(c, table, axes=([1], [k]))
-            table = np.moveaxis(table, 0, k)
+            table = _contract(c, table, k)
         tables[t] = table
     return tables
 
@@ -339,14 +350,22 @@ def _cell_means(codes, ys):
     return uniq, counts, ybar
 
 
-def _weighted_lstsq(codes, ys, levels, order, smooth=None):
+def _weighted_lstsq(codes, ys, levels, order, smooth=None, grid_values=None):
     """Least squares over distinct configurations weighted by their counts: the same
     solution as over every run (repeated rows), at the cost of one pass over the data;
     minimum norm where the design is rank-deficient. ``ys`` holds one response a column
     (runs x responses): the responses share one factorisation. Returns coefficients
-    (parameters x responses), spans, rank."""
+    (parameters x responses), spans, rank.
+
+    ``grid_values`` (the levels' values, a tuple of tuples): the design's rows are taken
+    from the design on the whole grid of levels (:func:`_grid_design`, kept between calls)
+    instead of being built again; each row is the same product of contrasts either way."""
     uniq, counts, ybar = _cell_means(codes, ys)
-    xu, spans = _design(uniq, levels, order, smooth)
+    if grid_values is not None:
+        grid, spans = _grid_design(grid_values, order, smooth[0] if smooth else None, True)
+        xu = grid[np.ravel_multi_index(tuple(uniq.T), levels)]
+    else:
+        xu, spans = _design(uniq, levels, order, smooth)
     sw = np.sqrt(counts)
     coef, _, rank, _ = np.linalg.lstsq(xu * sw[:, None], ybar * sw[:, None], rcond=None)
     return coef, spans, int(rank)
@@ -434,8 +453,10 @@ def _symmetric_stage(q_values: tuple, m_values: tuple, pair: tuple, order: int, 
     flipped = uniq.copy()
     for i in pair:
         flipped[:, i] = m_levels[i] - 1 - flipped[:, i]
-    index = {tuple(u): k for k, u in enumerate(uniq)}
-    image = np.array([index[tuple(u)] for u in flipped])
+    # Rows by their index on the grid of levels: np.unique sorted them lexicographically,
+    # that is by this index, so each image is found by bisection.
+    keys = np.ravel_multi_index(tuple(uniq.T), m_levels)
+    image = np.searchsorted(keys, np.ravel_multi_index(tuple(flipped.T), m_levels))
     rep = np.flatnonzero(np.arange(len(uniq)) <= image)
     weight = counts[rep] + np.where(image[rep] != rep, counts[image[rep]], 0)
     basis = _sign_basis(m_levels, pair, order, sign)
@@ -446,12 +467,16 @@ def _symmetric_stage(q_values: tuple, m_values: tuple, pair: tuple, order: int, 
 
 
 @lru_cache(maxsize=8)
-def _grid_design(q_values: tuple, order: int, degree):
-    """The quarter model's design on its whole grid of levels (the first stage's values)."""
+def _grid_design(q_values: tuple, order: int, degree, with_spans: bool = False):
+    """The quarter model's design on its whole grid of levels (the first stage's values),
+    rows in the order of ``np.ravel_multi_index``; and its spans, ``with_spans``."""
     levels = [len(v) for v in q_values]
     g_codes = np.indices(levels).reshape(len(levels), -1).T
     smooth = (degree, [list(v) for v in q_values]) if degree else None
-    return _design(g_codes, levels, order, smooth)[0]
+    design, spans = _design(g_codes, levels, order, smooth)
+    if with_spans:
+        return design, spans
+    return design
 
 
 def _averages(codes, levels, y, order):
@@ -591,12 +616,13 @@ def fit_effects_many(factors, x, ys, order: int, symmetry="none", method: str = 
                 # at untested configurations of the paper's 128-run plan.) The smooth
                 # order-3 restriction belongs to the quarter's fit; the symmetric model
                 # through its values takes full tables, which hold it exactly.
-                if first_stage is None:
-                    first_stage = _weighted_lstsq(q_codes, Y, q_levels, order, smooth_q)
-                coef_q, _, rank = first_stage
                 q_values = tuple(tuple(float(v) for v in f.levels) for f in factors)
+                if first_stage is None:
+                    first_stage = _weighted_lstsq(q_codes, Y, q_levels, order, smooth_q,
+                                                  q_values)
+                coef_q, _, rank = first_stage
                 m_values = tuple(tuple(float(v) for v in f.levels) for f in fac)
-                g_y = _grid_design(q_values, order, order3_degree) @ coef_q[:, cols]
+                g_y = _grid_design(q_values, order, order3_degree, True)[0] @ coef_q[:, cols]
                 inv, counts, rep, basis, spans, solver = _symmetric_stage(
                     q_values, m_values, pair, order, -1.0 if sym == "odd" else 1.0)
                 g_ya = np.vstack([g_y, -g_y if sym == "odd" else g_y])
@@ -609,6 +635,9 @@ def fit_effects_many(factors, x, ys, order: int, symmetry="none", method: str = 
             fitted_tables = [(float(coef[0, k]), _tables_from_coef(coef[:, k], spans, levels,
                                                                   smooth_m))
                              for k in range(len(cols))]
+        # The runs' codes on the model's levels: the mirrored data's first rows are the runs.
+        fit_codes = np.ascontiguousarray(codes[:len(x)])
+        at_runs = tuple(fit_codes.T)
         for k, r in enumerate(members):
             mean, tables = fitted_tables[k]
             if pair:
@@ -617,8 +646,8 @@ def fit_effects_many(factors, x, ys, order: int, symmetry="none", method: str = 
             model = EffectsFit(fac, r, order, sym if pair else "none", mean, tables, kind, [],
                                int(len(y)), n_parameters(q_levels, order, order3_degree),
                                int(rank), y, np.zeros_like(y), order3_degree=order3_degree)
-            model._fit_codes = _codes(fac, x)
-            model.fitted = model.grid()[tuple(model._fit_codes.T)]
+            model._fit_codes = fit_codes
+            model.fitted = model.grid()[at_runs]
             results[r] = model
     if diagnostics and names:
         # What the plan cannot estimate is judged on the runs as tested (the quarter),
