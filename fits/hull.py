@@ -88,7 +88,7 @@ class ErrorTable:
     def summary(self) -> str:
         """The table as plain text, in sample then cross-validated."""
         norm = "relative error" if self.normalisation == "relative" else \
-            f"error / response range ({self.range_:.4g})"
+            f"relative error, to the response's range ({self.range_:.4g})"
         lines = [f"{self.response}: {norm}; best order {self.best_order}"]
         for label, frame in (("in sample", self.in_sample),
                              (f"{self.folds}-fold CV", self.cross_validated)):

@@ -67,6 +67,11 @@ def notes(items, indent: str = "") -> None:
 
 # ---------------------------------------------------------------------------------------- plan
 
+def _count(n: int, thing: str) -> str:
+    """``n`` things, singular for one."""
+    return f"{n} {thing}" + ("" if n == 1 else "s")
+
+
 def print_plan(plan, sheet=None) -> None:
     """A plan's diagnostics, why it was chosen, its effects' aliases, its run sheet's times."""
     from carene.doe.planning import term_name as _term
@@ -76,7 +81,9 @@ def print_plan(plan, sheet=None) -> None:
     names = [f.name for f in plan.factors]
     label = plan.kind + ("" if plan.orthogonal else "  [NOT ORTHOGONAL]")
     console.print(f"[bold]{label}[/bold]: {plan.description}")
-    console.print(f"configurations: {d.runs}   strength: {d.strength}   "
+    # strength 0: not even each factor's levels equally often (a D-optimal plan's usual lot)
+    strength = f"{d.strength}" + (" (levels not balanced)" if d.strength == 0 else "")
+    console.print(f"configurations: {d.runs}   strength: {strength}   "
                   f"GWLP (A1..): {', '.join(f'{x:g}' for x in d.gwlp[1:])}")
     smooth = f", order-3 tables of degree {d.order3_degree}" if d.order3_degree else ""
 
@@ -121,7 +128,8 @@ def print_plan(plan, sheet=None) -> None:
                       + (f" + {n_pro} Prohaska runs" if n_pro else "")
                       + (f" + {n_cur} upright-curve runs" if n_cur else "") + "), "
                       f"{sheet.total_h:.1f} h over {sheet.days} days; "
-                      f"{c['ballast']} ballast, {c['attitude']} attitude changes")
+                      f"{_count(c['ballast'], 'ballast change')}, "
+                      f"{_count(c['attitude'], 'attitude change')}")
         console.print(f"ordering saves {sheet.saving_h:.1f} h against a random order "
                       f"({sheet.random_total_h:.1f} h)")
 
@@ -204,10 +212,11 @@ def print_reduction(red, summary: dict, dsyhs, lambda_: float) -> None:
                       f"(day {int(worst['day'])})")
     by_speed = red.drag_by_speed()
     cond = by_speed.attrs.get("condition", {})
-    table = Table(title=f"extrapolated upright drag by speed (lambda = {lambda_:g}, "
-                        f"{s.ship_water} water at {s.ship_temp_C:g} °C): the unflagged runs at "
-                        f"heel and leeway 0, trim {cond.get('trim_deg', 0):g}°, "
-                        f"{cond.get('displacement_kg', 0):g} kg (model)")
+    # the condition in the caption: a title this long wrapped mid-phrase on a terminal
+    table = Table(title=f"extrapolated upright drag by speed (lambda = {lambda_:g})",
+                  caption=f"ship in {s.ship_water} water at {s.ship_temp_C:g} °C; the unflagged "
+                          f"runs at heel and leeway 0, trim {cond.get('trim_deg', 0):g}°, "
+                          f"{cond.get('displacement_kg', 0):g} kg (model)")
     for col in ("model m/s", "ship kn", "Fn", "runs", "CT model", "CR model", "CT ship",
                 "drag ship N (mean)", "min", "max", "PE ship kW"):
         table.add_column(col, justify="right")
@@ -226,8 +235,9 @@ def print_reduction(red, summary: dict, dsyhs, lambda_: float) -> None:
 
 def print_error_table(et, unit: str) -> None:
     """One response's error table by order, in sample and cross-validated."""
+    # an odd response's relative error is to its range (it crosses zero), which the title says
     norm = "relative error" if et.normalisation == "relative" else \
-        f"error / response range ({et.range_:.4g} {unit})"
+        f"relative error, to the response's range ({et.range_:.4g} {unit})"
     table = Table(title=f"{et.response}: {norm}")
     table.add_column("")
     table.add_column("")

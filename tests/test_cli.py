@@ -59,6 +59,10 @@ def test_plan_human_summary(cli, tmp_path):
     assert code == 0
     assert "why this plan" in out and "ordering saves" in out
     assert "order-3 tables of degree 2: 191 parameters, rank 191" in out
+    # a newcomer read "strength: 0" as a fault and "1 ballast changes" as a typo: the D-optimal
+    # plan's levels are not balanced (77/51/.../78 speed runs), and one change is singular
+    assert "strength: 0 (levels not balanced)" in out
+    assert " 1 ballast change, " in " ".join(out.split())
     paper = tmp_path / "paper.toml"
     paper.write_text(PAPER)
     code, out, _ = cli("plan", paper, "--order", "2")
