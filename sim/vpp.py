@@ -598,10 +598,16 @@ class VPP:
     hull : HullTable
     """
 
-    def __init__(self, boat, hull: HullTable, sail_set: str = "main+jib", spinnaker: bool = True):
+    def __init__(self, boat, hull: HullTable, sail_set: str = "main+jib", spinnaker: bool = True,
+                 newton: bool = True):
         import casadi as ca
 
         self.boat, self.hull, self.sail_set = boat, hull, sail_set
+        # the warm start's verified Newton-KKT fast path (see _warm); False: SQP alone
+        self.newton = bool(newton)
+        self._kkt = None
+        #: counts of the Newton-KKT fast path: tried, accepted, Newton steps
+        self.newton_counts = {"tried": 0, "accepted": 0, "steps": 0}
         # downwind the polar tries the spinnaker too, where the boat has one (ORC tables)
         self.spinnaker = bool(spinnaker and sail_set == "main+jib"
                               and getattr(boat.sails, "spinnaker_area_m2", 0.0) > 0
@@ -707,6 +713,30 @@ class VPP:
             ok = float(np.max(np.abs(g))) < 1e-7 * self.force_scale
         return x, ok, f"{'SQP' if method == 'sqp' else 'IPOPT'}: {st['return_status']}", g
 
+    def _warm(self, tws, twa_rad, x0, previous):
+        """The warm start's solve: Newton's method on the KKT conditions at the previous
+        point's active set (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it
+        verifies as a strict local optimum of this point's NLP (balances to 1e-12, free
+        unknowns inside their bounds, the bounds' multipliers signed to hold them, the reduced
+        Hessian positive definite); anything else, and with ``newton`` off, SQP from ``x0``."""
+        if not self.newton:
+            return self._solve(tws, twa_rad, x0, "sqp")
+        from .kkt import NewtonKKT, active_set
+
+        if self._kkt is None:
+            c = np.zeros(N_UNKNOWNS)
+            c[0] = -1.0                  # minimise -V
+            self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
+            self.newton_counts = self._kkt.counts
+        res = self._kkt.solve(x0, (tws, twa_rad), self.lbx, self.ubx,
+                              active_set(previous, self.lbx, self.ubx),
+                              # the null space's coordinates: the sails' trim and the crew
+                              # first (with them held, the balances fix the boat's state)
+                              nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
+        if not res.accepted:
+            return self._solve(tws, twa_rad, x0, "sqp")
+        return res.x, True, "Newton-KKT: converged", res.g * self.force_scale
+
     def _vmg_solver(self, method):
         """The NLP of the best VMG: the point's unknowns and the TWA, VMG the objective."""
         if method not in self._vmg_solvers:
@@ -775,7 +805,7 @@ class VPP:
         cold = [0.4 * tws_mps + 0.5, 8.0, 2.0, 0.0, 1.0, 1.0, 1.0, self.hull.box["trim_ref_deg"]]
         starts = [cold] + ([x0] if x0 is not None else [])
         if x0 is not None and previous is not None:
-            warm = self._solve(tws_mps, twa, x0, "sqp")
+            warm = self._warm(tws_mps, twa, x0, previous)
             tries = [warm]
             if not warm[1] or self._branch_may_change(previous, warm[0]):
                 tries.append(self._solve(tws_mps, twa, cold, "sqp"))
@@ -822,7 +852,7 @@ class VPP:
         if sail_set != "main+spinnaker" or not self.spinnaker:
             raise ValueError(f"this VPP has no sail set {sail_set!r}")
         if self._kite is None:
-            self._kite = VPP(self.boat, self.hull, "main+spinnaker")
+            self._kite = VPP(self.boat, self.hull, "main+spinnaker", newton=self.newton)
         return self._kite
 
     def polar(self, tws_kn, twa_deg) -> pd.DataFrame:

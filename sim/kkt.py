@@ -1,0 +1,262 @@
+"""Newton's method on the Karush-Kuhn-Tucker conditions of a small NLP at a guessed active set,
+with the answer verified before it is used.
+
+The problem: minimise the linear objective ``c . x`` subject to ``g(x) = 0`` (``m``
+equalities) and ``lbx <= x <= ubx`` (``n`` unknowns). Given which bounds are active (a guess,
+e.g. those of a neighbouring solution), the unknowns at a bound are fixed there and the rest,
+``F``, solved for:
+
+- ``|F| = m`` (a square active set): ``g(x_F) = 0`` by Newton's method; the multipliers then
+  follow from ``J_F^T lam = -c_F``.
+- ``|F| > m`` (an interior optimum): Newton's method on the KKT conditions in the null-space
+  form of variable reduction (Nocedal & Wright, *Numerical Optimization*, 2nd ed., 2006,
+  sections 15.3, 16.2 and 18.1): ``F`` split into ``m`` basic unknowns ``B`` and the others
+  ``N``, the null space of ``J_F`` is spanned by ``Z = [-B^-1 N; I]``; the step is
+  ``p_B + Z p_Z`` with ``J_F p_B = -g`` and ``Z^T H Z p_Z = -(Z^T c_F + (H Z)^T p_B)``, ``H``
+  the Hessian of the Lagrangian ``lam . g`` in ``F`` (only its products ``H Z`` are needed)
+  and ``lam`` the multipliers of the basic unknowns' stationarity (``B^T lam = -c_B``) at
+  each iterate: their error is of the order of the iterate's, so the convergence stays
+  quadratic.
+
+A result is accepted only if it is a strict local minimum (Nocedal & Wright, theorem 12.6,
+the second-order sufficient conditions with strict complementarity): the equalities hold to
+``tol_g``, the reduced gradient vanishes to ``tol_stationarity``, every free unknown lies inside
+its bounds (by ``margin``), every active bound's multiplier has the sign that holds it
+(``>= min_multiplier`` in size: at an upper bound the objective wants to go up, at a lower one
+down), ``J_F`` has full rank (LICQ) and, for an interior optimum, the reduced Hessian
+``Z^T H Z`` is positive definite. Anything else returns the reason it was rejected, and the
+caller falls back to its general solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["KKTResult", "NewtonKKT", "active_set"]
+
+
+@dataclass(frozen=True)
+class KKTResult:
+    """What :func:`newton_kkt` found.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        The last iterate (the solution where ``accepted``).
+    lam_g, lam_x : numpy.ndarray
+        The multipliers of the equalities and of the bounds (``lam_x`` positive at an upper
+        bound, negative at a lower one, zero for a free unknown; the objective's gradient plus
+        ``J^T lam_g + lam_x`` vanishes).
+    g : numpy.ndarray
+        The equalities' residuals at ``x``.
+    iterations : int
+        Newton steps taken (each one evaluation of ``g`` and ``J``, and of ``H Z`` for an
+        interior optimum).
+    accepted : bool
+        Whether ``x`` passed every check (a verified strict local minimum).
+    reason : str
+        ``"converged"``, or why the result was rejected.
+    """
+
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    g: np.ndarray
+    iterations: int
+    accepted: bool
+    reason: str
+
+
+def active_set(x, lbx, ubx, tol: float = 1e-6) -> np.ndarray:
+    """The bounds ``x`` sits at: -1 at the lower, +1 at the upper, 0 free (within ``tol``
+    times the bound's size, at least 1)."""
+    x, lbx, ubx = (np.asarray(v, float) for v in (x, lbx, ubx))
+    up = np.abs(x - ubx) < tol * np.maximum(1.0, np.abs(ubx))
+    lo = np.abs(x - lbx) < tol * np.maximum(1.0, np.abs(lbx))
+    return np.where(up, 1, np.where(lo, -1, 0))
+
+
+class NewtonKKT:
+    """Newton's method on the KKT conditions of ``min c . x  s.t.  g(x, p) = 0,  lbx <= x <=
+    ubx`` at a guessed active set (see the module), each step one call of a CasADi function.
+
+    Parameters
+    ----------
+    x, p : casadi.MX
+        The unknowns (n) and the parameters.
+    g : casadi.MX
+        The equalities (m), an expression of ``x`` and ``p``.
+    c : array_like
+        The objective's gradient (n,), constant.
+    hessian_step : float
+        The step of the forward difference of ``J^T lam`` that gives the Lagrangian's Hessian
+        along the null space (times the direction's largest component, at least 1): exact second
+        derivatives of spline tables cost CasADi a second to build, and the difference quotient
+        (error about the step) only slows the quadratic convergence at the last digits; the
+        answer is checked on the exact ``g`` and ``J`` alone, the reduced Hessian's sign apart.
+    """
+
+    def __init__(self, x, p, g, c, hessian_step: float = 1e-6):
+        import casadi as ca
+
+        self.n, self.m = x.numel(), g.numel()
+        self.c = np.asarray(c, float)
+        self._x, self._p = x, p
+        self._gj = ca.Function("kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
+        self._h = float(hessian_step)
+        self._steps = {}
+        #: counts: solves tried, accepted, Newton steps
+        self.counts = {"tried": 0, "accepted": 0, "steps": 0}
+
+    def _step(self, k: int):
+        """The buffer of ``(x, p, P_B, P_N) -> (g, J, lam, step, reduced gradient, Z^T H Z)``
+        with ``k`` null-space directions, built once for each ``k``."""
+        if k not in self._steps:
+            import casadi as ca
+
+            n, m = self.n, self.m
+            x, p = ca.MX.sym("x", n), ca.MX.sym("p", self._p.numel())
+            pb, pn = ca.MX.sym("P_B", n, m), ca.MX.sym("P_N", n, k)
+            c = ca.DM(self.c)
+            g, jac = self._gj(x, p)
+            jb = ca.mtimes(jac, pb)
+            lam = ca.solve(jb.T, -ca.mtimes(pb.T, c))
+            if k:
+                jn = ca.mtimes(jac, pn)
+                sol = ca.solve(jb, ca.horzcat(-g, jn))
+                step = ca.mtimes(pb, sol[:, 0])
+                z = pn - ca.mtimes(pb, sol[:, 1:])
+                reduced = ca.mtimes(pn.T, c) + ca.mtimes(jn.T, lam)
+                jtl = ca.mtimes(jac.T, lam)
+                cols = []
+                for j in range(k):
+                    eps = self._h / ca.fmax(1.0, ca.mmax(ca.fabs(z[:, j])))
+                    cols.append((ca.mtimes(self._gj(x + eps * z[:, j], p)[1].T, lam) - jtl) / eps)
+                hz = ca.horzcat(*cols)
+                hzz = ca.mtimes(z.T, hz)
+                step = step + ca.mtimes(z, ca.solve(hzz, -(reduced + ca.mtimes(hz.T, step))))
+            else:
+                step = ca.mtimes(pb, ca.solve(jb, -g))
+                reduced, hzz = ca.MX(0, 1), ca.MX(0, 0)
+            f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn],
+                            [g, jac, lam, step, reduced, ca.densify(hzz)])
+            buf, run = f.buffer()
+            # column-major: a (rows, cols) matrix is a C-ordered (cols, rows) array
+            args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n))]
+            res = [np.zeros(m), np.zeros((n, m)), np.zeros(m), np.zeros(n), np.zeros(k),
+                   np.zeros((k, k))]
+            for i, a in enumerate(args):
+                buf.set_arg(i, memoryview(a))
+            for i, r in enumerate(res):
+                buf.set_res(i, memoryview(r))
+            self._steps[k] = (buf, run, args, res)
+        return self._steps[k]
+
+    def solve(self, x0, p, lbx, ubx, active, *, nonbasic_order=None, tol_g: float = 1e-12,
+              tol_stationarity: float = 1e-10, max_iter: int = 6, margin: float = 1e-6,
+              min_multiplier: float = 1e-8) -> KKTResult:
+        """Newton's method on the KKT conditions at the active set ``active`` from ``x0``.
+
+        Parameters
+        ----------
+        x0 : array_like
+            The start; the unknowns at an active bound are set to it.
+        p : array_like
+            The parameters.
+        lbx, ubx : array_like
+            The bounds (n,).
+        active : array_like of int
+            -1 (at the lower bound), +1 (at the upper) or 0 (free), for each unknown.
+        nonbasic_order : sequence of int, optional
+            For an interior optimum, which free unknowns are the null space's coordinates:
+            the first free ones in this order (the rest, ``m`` of them, must make a
+            nonsingular square block of ``J``). Default: the last unknowns.
+        tol_g : float
+            The largest residual of an equality accepted.
+        tol_stationarity : float
+            The largest reduced gradient accepted (the objective's units per unknown).
+        max_iter : int
+            Newton steps at most.
+        margin : float
+            How far inside its bounds a free unknown must end (times the bound's size, at
+            least 1): nearer, its bound may be about to be active, and the guess is rejected.
+        min_multiplier : float
+            The smallest bound multiplier accepted (times the size of ``c``): a smaller one is
+            a degenerate bound, whose other side the guess cannot tell.
+        """
+        n, m, c = self.n, self.m, self.c
+        lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
+        active = np.asarray(active, int)
+        x = np.array(x0, float)
+        x[active == 1], x[active == -1] = ubx[active == 1], lbx[active == -1]
+        free = [i for i in range(n) if active[i] == 0]
+        fixed = np.flatnonzero(active != 0)
+        self.counts["tried"] += 1
+        if len(free) < m:
+            return KKTResult(x, np.full(m, np.nan), np.zeros(n), np.full(m, np.nan), 0, False,
+                             "more active bounds than the equalities leave")
+        order = [i for i in (range(n - 1, -1, -1) if nonbasic_order is None else nonbasic_order)
+                 if i in free]
+        nonbasic = order[:len(free) - m]
+        basic = [i for i in free if i not in nonbasic]
+        k = len(nonbasic)
+        buf, run, (xa, pa, pbt, pnt), (g, jt, lam, step, reduced, hzz) = self._step(k)
+        pa[:] = p
+        pbt[:] = 0.0
+        pbt[np.arange(m), basic] = 1.0
+        pnt[:] = 0.0
+        pnt[np.arange(k), nonbasic] = 1.0
+        free_a = np.array(free)
+        span = ubx[free_a] - lbx[free_a]
+        it = 0
+        reason = None
+        while True:
+            xa[:] = x
+            run()
+            if buf.ret() != 0:
+                reason = "singular basis or reduced Hessian"
+                break
+            gmax = np.max(np.abs(g))
+            if not np.isfinite(gmax) or not np.all(np.isfinite(step)):
+                reason = "not finite"
+                break
+            if gmax <= tol_g and (not k or np.max(np.abs(reduced)) <= tol_stationarity):
+                break
+            if it >= max_iter:
+                reason = "not converged"
+                break
+            x = x + step
+            it += 1
+            # far outside the box (the tables' edge) an iterate is not coming back
+            if np.any(x[free_a] < lbx[free_a] - 0.05 * span) or np.any(x[free_a] > ubx[free_a] + 0.05 * span):
+                reason = "left the bounds"
+                xa[:] = x
+                run()
+                break
+        self.counts["steps"] += it
+        jac = jt.T.copy()
+        lam_g = lam.copy()
+        lam_x = np.zeros(n)
+        lam_x[fixed] = -(c[fixed] + jac[:, fixed].T @ lam_g)
+        res = KKTResult(x, lam_g, lam_x, g.copy(), it, False, reason or "converged")
+        if reason is not None:
+            return res
+        lo = lbx[free_a] + margin * np.maximum(1.0, np.abs(lbx[free_a]))
+        hi = ubx[free_a] - margin * np.maximum(1.0, np.abs(ubx[free_a]))
+        if np.any(x[free_a] < lo) or np.any(x[free_a] > hi):
+            return _rejected(res, "a free unknown at or beyond its bound")
+        sv = np.linalg.svd(jac[:, free_a], compute_uv=False)
+        if sv[-1] <= 1e-10 * sv[0]:
+            return _rejected(res, "rank-deficient Jacobian (no LICQ)")
+        if np.any(lam_x[fixed] * active[fixed] < min_multiplier * max(np.max(np.abs(c)), 1e-300)):
+            return _rejected(res, "a bound's multiplier of the wrong sign (or zero)")
+        if k and np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() <= 0.0:
+            return _rejected(res, "reduced Hessian not positive definite")
+        self.counts["accepted"] += 1
+        return KKTResult(x, lam_g, lam_x, res.g, it, True, "converged")
+
+
+def _rejected(res: KKTResult, reason: str) -> KKTResult:
+    return KKTResult(res.x, res.lam_g, res.lam_x, res.g, res.iterations, False, reason)
