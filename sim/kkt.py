@@ -106,19 +106,21 @@ class NewtonKKT:
         self._x, self._p = x, p
         self._gj = ca.Function("kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
         self._h = float(hessian_step)
-        self._steps = {}
+        self._steps, self._layouts = {}, {}
         #: counts: solves tried, accepted, Newton steps
         self.counts = {"tried": 0, "accepted": 0, "steps": 0}
 
     def _step(self, k: int):
-        """The buffer of ``(x, p, P_B, P_N) -> (g, J, lam, step, reduced gradient, Z^T H Z)``
-        with ``k`` null-space directions, built once for each ``k``."""
+        """The buffer of ``(x, p, P_B, P_N, lo, hi) -> (g, J, lam, step, Z^T H Z, (max |g|,
+        max |reduced gradient|, how far x + step leaves [lo, hi]))`` with ``k`` null-space
+        directions, built once for each ``k``."""
         if k not in self._steps:
             import casadi as ca
 
             n, m = self.n, self.m
             x, p = ca.MX.sym("x", n), ca.MX.sym("p", self._p.numel())
             pb, pn = ca.MX.sym("P_B", n, m), ca.MX.sym("P_N", n, k)
+            lo, hi = ca.MX.sym("lo", n), ca.MX.sym("hi", n)
             c = ca.DM(self.c)
             g, jac = self._gj(x, p)
             jb = ca.mtimes(jac, pb)
@@ -137,22 +139,54 @@ class NewtonKKT:
                 hz = ca.horzcat(*cols)
                 hzz = ca.mtimes(z.T, hz)
                 step = step + ca.mtimes(z, ca.solve(hzz, -(reduced + ca.mtimes(hz.T, step))))
+                rmax = ca.mmax(ca.fabs(reduced))
             else:
                 step = ca.mtimes(pb, ca.solve(jb, -g))
-                reduced, hzz = ca.MX(0, 1), ca.MX(0, 0)
-            f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn],
-                            [g, jac, lam, step, reduced, ca.densify(hzz)])
+                hzz, rmax = ca.MX(0, 0), ca.MX(0.0)
+            xn = x + step
+            diag = ca.vertcat(ca.mmax(ca.fabs(g)), rmax, ca.mmax(ca.fmax(xn - hi, lo - xn)))
+            f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn, lo, hi],
+                            [g, jac.T, lam, step, ca.densify(hzz), diag])
             buf, run = f.buffer()
-            # column-major: a (rows, cols) matrix is a C-ordered (cols, rows) array
-            args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n))]
-            res = [np.zeros(m), np.zeros((n, m)), np.zeros(m), np.zeros(n), np.zeros(k),
-                   np.zeros((k, k))]
+            # column-major: a (rows, cols) matrix is a C-ordered (cols, rows) array (J^T out,
+            # J read)
+            args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n)),
+                    np.zeros(n), np.zeros(n)]
+            res = [np.zeros(m), np.zeros((m, n)), np.zeros(m), np.zeros(n), np.zeros((k, k)),
+                   np.zeros(3)]
             for i, a in enumerate(args):
                 buf.set_arg(i, memoryview(a))
             for i, r in enumerate(res):
                 buf.set_res(i, memoryview(r))
-            self._steps[k] = (buf, run, args, res)
+            self._steps[k] = [buf, run, args, res, None]
         return self._steps[k]
+
+    def _layout(self, active, nonbasic_order, lbx, ubx):
+        """What an active set fixes, once for each: (k, the free and fixed unknowns, the
+        basic ones' selection P_B^T, the others' P_N^T, where an iterate has left the bounds
+        (5 % of the range beyond; the fixed unknowns never), and where a free unknown must
+        end (``margin`` inside)."""
+        key = (active.tobytes(), nonbasic_order, lbx.tobytes(), ubx.tobytes())
+        lay = self._layouts.get(key)
+        if lay is None:
+            n, m = self.n, self.m
+            free = [i for i in range(n) if active[i] == 0]
+            order = [i for i in (range(n - 1, -1, -1) if nonbasic_order is None
+                                 else nonbasic_order) if i in free]
+            nonbasic = order[:max(len(free) - m, 0)]
+            basic = [i for i in free if i not in nonbasic]
+            k = len(nonbasic)
+            pbt, pnt = np.zeros((m, n)), np.zeros((k, n))
+            if len(free) >= m:
+                pbt[np.arange(m), basic] = 1.0
+                pnt[np.arange(k), nonbasic] = 1.0
+            span = ubx - lbx
+            lo = np.where(active == 0, lbx - 0.05 * span, -np.inf)
+            hi = np.where(active == 0, ubx + 0.05 * span, np.inf)
+            lay = (k, np.array(free, int), np.flatnonzero(active != 0), np.array(basic, int),
+                   pbt, pnt, lo, hi)
+            self._layouts[key] = lay
+        return lay
 
     def solve(self, x0, p, lbx, ubx, active, *, nonbasic_order=None, tol_g: float = 1e-12,
               tol_stationarity: float = 1e-10, max_iter: int = 6, margin: float = 1e-6,
@@ -169,7 +203,7 @@ class NewtonKKT:
             The bounds (n,).
         active : array_like of int
             -1 (at the lower bound), +1 (at the upper) or 0 (free), for each unknown.
-        nonbasic_order : sequence of int, optional
+        nonbasic_order : tuple of int, optional
             For an interior optimum, which free unknowns are the null space's coordinates:
             the first free ones in this order (the rest, ``m`` of them, must make a
             nonsingular square block of ``J``). Default: the last unknowns.
@@ -189,69 +223,59 @@ class NewtonKKT:
         n, m, c = self.n, self.m, self.c
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         active = np.asarray(active, int)
+        nonbasic_order = None if nonbasic_order is None else tuple(nonbasic_order)
         x = np.array(x0, float)
         x[active == 1], x[active == -1] = ubx[active == 1], lbx[active == -1]
-        free = [i for i in range(n) if active[i] == 0]
-        fixed = np.flatnonzero(active != 0)
         self.counts["tried"] += 1
+        k, free, fixed, basic, pbt, pnt, lo, hi = self._layout(active, nonbasic_order, lbx, ubx)
         if len(free) < m:
             return KKTResult(x, np.full(m, np.nan), np.zeros(n), np.full(m, np.nan), 0, False,
                              "more active bounds than the equalities leave")
-        order = [i for i in (range(n - 1, -1, -1) if nonbasic_order is None else nonbasic_order)
-                 if i in free]
-        nonbasic = order[:len(free) - m]
-        basic = [i for i in free if i not in nonbasic]
-        k = len(nonbasic)
-        buf, run, (xa, pa, pbt, pnt), (g, jt, lam, step, reduced, hzz) = self._step(k)
+        entry = self._step(k)
+        buf, run, (xa, pa, pba, pna, loa, hia), (g, jac, lam, step, hzz, diag), last = entry
         pa[:] = p
-        pbt[:] = 0.0
-        pbt[np.arange(m), basic] = 1.0
-        pnt[:] = 0.0
-        pnt[np.arange(k), nonbasic] = 1.0
-        free_a = np.array(free)
-        span = ubx[free_a] - lbx[free_a]
+        if last is not pbt:             # the selections and box of another active set
+            pba[:], pna[:], loa[:], hia[:] = pbt, pnt, lo, hi
+            entry[4] = pbt
         it = 0
         reason = None
         while True:
             xa[:] = x
             run()
+            gmax, rmax, excess = diag.tolist()
             if buf.ret() != 0:
                 reason = "singular basis or reduced Hessian"
                 break
-            gmax = np.max(np.abs(g))
-            if not np.isfinite(gmax) or not np.all(np.isfinite(step)):
-                reason = "not finite"
+            if gmax <= tol_g and rmax <= tol_stationarity:
                 break
-            if gmax <= tol_g and (not k or np.max(np.abs(reduced)) <= tol_stationarity):
+            if not (gmax < np.inf and rmax < np.inf):
+                reason = "not finite"
                 break
             if it >= max_iter:
                 reason = "not converged"
                 break
+            if excess > 0.0:            # far outside the box (a table's edge): not coming back
+                reason = "left the bounds"
+                break
             x = x + step
             it += 1
-            # far outside the box (the tables' edge) an iterate is not coming back
-            if np.any(x[free_a] < lbx[free_a] - 0.05 * span) or np.any(x[free_a] > ubx[free_a] + 0.05 * span):
-                reason = "left the bounds"
-                xa[:] = x
-                run()
-                break
         self.counts["steps"] += it
-        jac = jt.T.copy()
         lam_g = lam.copy()
         lam_x = np.zeros(n)
         lam_x[fixed] = -(c[fixed] + jac[:, fixed].T @ lam_g)
         res = KKTResult(x, lam_g, lam_x, g.copy(), it, False, reason or "converged")
         if reason is not None:
             return res
-        lo = lbx[free_a] + margin * np.maximum(1.0, np.abs(lbx[free_a]))
-        hi = ubx[free_a] - margin * np.maximum(1.0, np.abs(ubx[free_a]))
-        if np.any(x[free_a] < lo) or np.any(x[free_a] > hi):
+        xf, lf, uf = x[free], lbx[free], ubx[free]
+        if np.any(xf < lf + margin * np.maximum(1.0, np.abs(lf))) or \
+                np.any(xf > uf - margin * np.maximum(1.0, np.abs(uf))):
             return _rejected(res, "a free unknown at or beyond its bound")
-        sv = np.linalg.svd(jac[:, free_a], compute_uv=False)
-        if sv[-1] <= 1e-10 * sv[0]:
-            return _rejected(res, "rank-deficient Jacobian (no LICQ)")
         if np.any(lam_x[fixed] * active[fixed] < min_multiplier * max(np.max(np.abs(c)), 1e-300)):
             return _rejected(res, "a bound's multiplier of the wrong sign (or zero)")
+        # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null space)
+        sv = np.linalg.svd(jac[:, basic], compute_uv=False)
+        if sv[-1] <= 1e-10 * sv[0]:
+            return _rejected(res, "an ill-conditioned basis")
         if k and np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() <= 0.0:
             return _rejected(res, "reduced Hessian not positive definite")
         self.counts["accepted"] += 1

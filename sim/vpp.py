@@ -663,7 +663,7 @@ class VPP:
             "calc_lam_p": False, "calc_f": False, "bound_consistency": False,
             "qpsol_options": {"print_iter": False, "print_header": False, "max_iter": 50,
                               "error_on_fail": False}})
-        self._ipopt = self._bounds = None
+        self._ipopt = self._bounds = self._sqp_buffer = self._aero_buffer = None
         b = hull.box
         self.lbx = [b["speed_mps"][0], 0.0, b["leeway_deg"][0], b["rudder_deg"][0], 0.3, FLAT_MIN, 0.0,
                     b["trim_deg"][0]]
@@ -698,15 +698,36 @@ class VPP:
         import casadi as ca
 
         solver = self._solver(method)
-        if self._bounds is None:      # converted once: each conversion costs ~20 us
-            self._bounds = [ca.DM(self.lbx), ca.DM(self.ubx), ca.DM.zeros(N_BALANCES),
-                            ca.DM.zeros(N_BALANCES), ca.DM.zeros(N_UNKNOWNS),
-                            ca.DM.zeros(N_BALANCES)]
-        # positional inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0; outputs x, f, g, ...
-        out = solver.call([np.asarray(x0, float), np.array([tws, twa_rad])] + self._bounds)
-        st = solver.stats()
-        x = np.array(out[0].nonzeros())
-        g = np.array(out[2].nonzeros()) * self.force_scale
+        if method == "sqp":
+            # through a buffer: a call's conversions of its inputs and outputs cost ~80 us
+            if self._sqp_buffer is None:
+                buf, run = solver.buffer()
+                args = [np.zeros(N_UNKNOWNS), np.zeros(2), np.array(self.lbx, float),
+                        np.array(self.ubx, float), np.zeros(N_BALANCES), np.zeros(N_BALANCES),
+                        np.zeros(N_UNKNOWNS), np.zeros(N_BALANCES)]
+                outs = [np.zeros(N_UNKNOWNS), np.zeros(1), np.zeros(N_BALANCES),
+                        np.zeros(N_UNKNOWNS), np.zeros(N_BALANCES), np.zeros(2)]
+                for i, a in enumerate(args):
+                    buf.set_arg(i, memoryview(a))
+                for i, o in enumerate(outs):
+                    buf.set_res(i, memoryview(o))
+                self._sqp_buffer = (buf, run, args, outs)
+            buf, run, args, outs = self._sqp_buffer
+            # positional inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0; outputs x, f, g, ...
+            args[0][:] = x0
+            args[1][:] = (tws, twa_rad)
+            run()
+            st = buf.stats()
+            x, g = outs[0].copy(), outs[2] * self.force_scale
+        else:
+            if self._bounds is None:      # converted once: each conversion costs ~20 us
+                self._bounds = [ca.DM(self.lbx), ca.DM(self.ubx), ca.DM.zeros(N_BALANCES),
+                                ca.DM.zeros(N_BALANCES), ca.DM.zeros(N_UNKNOWNS),
+                                ca.DM.zeros(N_BALANCES)]
+            out = solver.call([np.asarray(x0, float), np.array([tws, twa_rad])] + self._bounds)
+            st = solver.stats()
+            x = np.array(out[0].nonzeros())
+            g = np.array(out[2].nonzeros()) * self.force_scale
         ok = bool(st["success"])
         if ok and method == "sqp":
             # sqpmethod's success is on its own tolerances: hold it to the balances too
@@ -819,7 +840,18 @@ class VPP:
     def _row(self, tws_mps, twa_deg, x, success, status, g) -> dict:
         """A point's row of the polar table."""
         twa = np.radians(twa_deg)
-        awa, aws = self._aero.call([x, np.array([tws_mps, twa])])[0].nonzeros()
+        if self._aero_buffer is None:       # a buffer: a call's conversions cost ~20 us
+            buf, run = self._aero.buffer()
+            arrays = (np.zeros(N_UNKNOWNS), np.zeros(2), np.zeros(2))
+            buf.set_arg(0, memoryview(arrays[0]))
+            buf.set_arg(1, memoryview(arrays[1]))
+            buf.set_res(0, memoryview(arrays[2]))
+            self._aero_buffer = (buf, run) + arrays
+        _, run, xa, pa, out = self._aero_buffer
+        xa[:] = x
+        pa[:] = (tws_mps, twa)
+        run()
+        awa, aws = out.tolist()
         tested = self.hull.box.get("tested")
         outside = bool(tested) and not (
             tested["speed"][0] - 1e-9 <= x[0] <= tested["speed"][1] + 1e-9
@@ -941,7 +973,7 @@ class VPP:
                     self._heel_bound(r["_x"]) == self._heel_bound(n["_x"])
                     and not self._branch_may_change(r["_x"], n["_x"])):
                 continue
-            back = self._solve(tws * KNOT, np.radians(a), n["_x"], "sqp")
+            back = self._warm(tws * KNOT, np.radians(a), n["_x"], n["_x"])
             if back[1] and back[0][0] > r["_x"][0] * (1 + 1e-9):
                 grid[tws, a] = self._row(tws * KNOT, a, *back)
 
