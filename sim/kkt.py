@@ -107,6 +107,8 @@ class NewtonKKT:
         self._gj = ca.Function("kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
         self._h = float(hessian_step)
         self._steps, self._layouts = {}, {}
+        #: why the last solve was rejected ("converged" if it was not)
+        self.last_reason = ""
         #: counts: solves tried, accepted, Newton steps
         self.counts = {"tried": 0, "accepted": 0, "steps": 0}
 
@@ -160,6 +162,10 @@ class NewtonKKT:
                 buf.set_res(i, memoryview(r))
             self._steps[k] = [buf, run, args, res, None]
         return self._steps[k]
+
+    def _reject(self, res: KKTResult, reason: str) -> KKTResult:
+        self.last_reason = reason
+        return KKTResult(res.x, res.lam_g, res.lam_x, res.g, res.iterations, False, reason)
 
     def _layout(self, active, nonbasic_order, lbx, ubx):
         """What an active set fixes, once for each: (k, the free and fixed unknowns, the
@@ -264,23 +270,20 @@ class NewtonKKT:
         lam_x = np.zeros(n)
         lam_x[fixed] = -(c[fixed] + jac[:, fixed].T @ lam_g)
         res = KKTResult(x, lam_g, lam_x, g.copy(), it, False, reason or "converged")
+        self.last_reason = res.reason
         if reason is not None:
             return res
         xf, lf, uf = x[free], lbx[free], ubx[free]
         if np.any(xf < lf + margin * np.maximum(1.0, np.abs(lf))) or \
                 np.any(xf > uf - margin * np.maximum(1.0, np.abs(uf))):
-            return _rejected(res, "a free unknown at or beyond its bound")
+            return self._reject(res, "a free unknown at or beyond its bound")
         if np.any(lam_x[fixed] * active[fixed] < min_multiplier * max(np.max(np.abs(c)), 1e-300)):
-            return _rejected(res, "a bound's multiplier of the wrong sign (or zero)")
+            return self._reject(res, "a bound's multiplier of the wrong sign (or zero)")
         # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null space)
         sv = np.linalg.svd(jac[:, basic], compute_uv=False)
         if sv[-1] <= 1e-10 * sv[0]:
-            return _rejected(res, "an ill-conditioned basis")
+            return self._reject(res, "an ill-conditioned basis")
         if k and np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() <= 0.0:
-            return _rejected(res, "reduced Hessian not positive definite")
+            return self._reject(res, "reduced Hessian not positive definite")
         self.counts["accepted"] += 1
         return KKTResult(x, lam_g, lam_x, res.g, it, True, "converged")
-
-
-def _rejected(res: KKTResult, reason: str) -> KKTResult:
-    return KKTResult(res.x, res.lam_g, res.lam_x, res.g, res.iterations, False, reason)

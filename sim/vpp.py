@@ -606,8 +606,6 @@ class VPP:
         # the warm start's verified Newton-KKT fast path (see _warm); False: SQP alone
         self.newton = bool(newton)
         self._kkt = None
-        #: counts of the Newton-KKT fast path: tried, accepted, Newton steps
-        self.newton_counts = {"tried": 0, "accepted": 0, "steps": 0}
         # downwind the polar tries the spinnaker too, where the boat has one (ORC tables)
         self.spinnaker = bool(spinnaker and sail_set == "main+jib"
                               and getattr(boat.sails, "spinnaker_area_m2", 0.0) > 0
@@ -734,6 +732,12 @@ class VPP:
             ok = float(np.max(np.abs(g))) < 1e-7 * self.force_scale
         return x, ok, f"{'SQP' if method == 'sqp' else 'IPOPT'}: {st['return_status']}", g
 
+    @property
+    def newton_counts(self) -> dict:
+        """The Newton-KKT fast path's counts so far: solves tried, accepted, Newton steps."""
+        return dict(self._kkt.counts) if self._kkt is not None else {
+            "tried": 0, "accepted": 0, "steps": 0}
+
     def _warm(self, tws, twa_rad, x0, previous):
         """The warm start's solve: Newton's method on the KKT conditions at the previous
         point's active set (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it
@@ -748,7 +752,6 @@ class VPP:
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
             self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
-            self.newton_counts = self._kkt.counts
         res = self._kkt.solve(x0, (tws, twa_rad), self.lbx, self.ubx,
                               active_set(previous, self.lbx, self.ubx),
                               # the null space's coordinates: the sails' trim and the crew

@@ -611,7 +611,14 @@ def test_main_and_jib_solved_where_the_spinnaker_fails_after_it_stopped(vpp, mon
         x, ok, status, g = solve(tws, twa_rad, x0, method)
         return x, ok and np.degrees(twa_rad) < 160.0, status, g
 
+    warm = spin._warm
+
+    def failing_warm(tws, twa_rad, x0, previous):      # the Newton-KKT fast path fails too
+        x, ok, status, g = warm(tws, twa_rad, x0, previous)
+        return x, ok and np.degrees(twa_rad) < 160.0, status, g
+
     monkeypatch.setattr(spin, "_solve", failing)
+    monkeypatch.setattr(spin, "_warm", failing_warm)
     twa = list(np.arange(30.0, 181.0, 10.0))
     p = kite.polar([10.0], twa).set_index("twa_deg")
     assert p["converged"].all()
@@ -627,3 +634,20 @@ def test_a_polar_prints_nothing(vpp, capfd):
     out, err = capfd.readouterr()
     assert out == "" and err == ""
     assert polar["converged"].all()
+
+
+def test_newton_fast_path_gives_sqps_polar(vpp):
+    # The default polar (9 TWS x 31 TWA) with the warm starts' verified Newton-KKT path and
+    # with SQP alone: the same speed at every point (to 1e-6 kn; 6e-11 measured), the same
+    # sails, every point converged, heel, leeway and trim within 1e-4 deg (SQP's own dual
+    # tolerance: 6e-6 measured). The path answers most points, so this tests it.
+    tws, twa = list(np.arange(4.0, 22.0, 2.0)), list(np.linspace(30.0, 180.0, 31))
+    fast = vpp.polar(tws, twa)
+    sqp = VPP(vpp.boat, vpp.hull, newton=False).polar(tws, twa)
+    assert fast["converged"].all() and sqp["converged"].all() and len(fast) == 279
+    assert np.abs(fast["speed_kn"] - sqp["speed_kn"]).max() < 1e-6
+    assert (fast["sails"] == sqp["sails"]).all()
+    for c in ("heel_deg", "leeway_deg", "trim_deg"):
+        assert np.abs(fast[c] - sqp[c]).max() < 1e-4, c
+    assert (fast["status"] == "Newton-KKT: converged").sum() > 200
+    assert not sqp["status"].str.startswith("Newton").any()

@@ -1,0 +1,92 @@
+"""Newton's method on the KKT conditions at a guessed active set (carene.sim.kkt), on small
+NLPs solved by hand, and the VPP's fallback to SQP where the guess is wrong."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from carene.sim.kkt import NewtonKKT, active_set
+
+LBX, UBX = [-10.0, 0.0, -10.0], [10.0, 1.0, 10.0]
+
+
+def _nlp(curve):
+    """max x0 s.t. x0 = x1 + 2 x2 and x2 = curve(x1), 0 <= x1 <= 1: one degree of freedom."""
+    x, p = ca.MX.sym("x", 3), ca.MX.sym("p", 1)
+    g = ca.vertcat(x[0] - x[1] - 2.0 * x[2], x[2] - curve(x[1], p))
+    return NewtonKKT(x, p, g, [-1.0, 0.0, 0.0])
+
+
+def test_square_active_set_by_hand():
+    # x0 = x1 + 2 x1^2 rises on [0, 1]: the optimum is x1 = 1 (its upper bound), x0 = 3.
+    # Stationarity c + J^T lam + lam_x = 0 with J = [[1, -1, -2], [0, -2 x1, 1]]: lam = (1, 2)
+    # and the bound's multiplier 1 + 4 x1 = 5 (positive: the bound holds x1 from going up).
+    kkt = _nlp(lambda x1, p: x1 ** 2)
+    r = kkt.solve([2.0, 0.8, 0.7], [0.0], LBX, UBX, [0, 1, 0])
+    assert r.accepted, r.reason
+    assert r.x == pytest.approx([3.0, 1.0, 1.0], abs=1e-12)
+    assert r.lam_g == pytest.approx([1.0, 2.0], abs=1e-10)
+    assert r.lam_x == pytest.approx([0.0, 5.0, 0.0], abs=1e-10)
+    assert 1 <= r.iterations <= 6
+
+
+def test_interior_optimum_by_hand():
+    # x2 = -x1^2 / 2 + p x1: x0 = x1 + 2 x2 = (1 + 2p) x1 - x1^2, the maximum inside the bounds
+    # at x1 = 1/2 + p (x0 = x1^2), where the reduced Hessian of -x0 is 2.
+    kkt = _nlp(lambda x1, p: -0.5 * x1 ** 2 + p * x1)
+    for p, x1 in ((0.0, 0.5), (0.2, 0.7)):
+        r = kkt.solve([0.0, 0.3, 0.0], [p], LBX, UBX, [0, 0, 0], nonbasic_order=(1,))
+        assert r.accepted, r.reason
+        assert r.x == pytest.approx([x1 ** 2, x1, -0.5 * x1 ** 2 + p * x1], abs=1e-9)
+        assert r.lam_x == pytest.approx([0.0, 0.0, 0.0])     # no bound active
+        # the multipliers: x0's row of the stationarity gives lam0 = 1, x2's lam1 = 2
+        assert r.lam_g == pytest.approx([1.0, 2.0], abs=1e-8)
+
+
+def test_wrong_guesses_are_rejected():
+    interior = _nlp(lambda x1, p: -0.5 * x1 ** 2 + p * x1)
+    # at the upper bound x1 = 1 the objective wants x1 lower: the bound's multiplier is
+    # dx0/dx1 = 1 - 2 x1 = -1, the wrong sign for an upper bound
+    r = interior.solve([0.0, 0.9, 0.0], [0.0], LBX, UBX, [0, 1, 0])
+    assert not r.accepted and "multiplier" in r.reason
+    assert r.lam_x[1] == pytest.approx(-1.0, abs=1e-9)
+    # minimising x0 instead: its stationary point x1 = 1/2 is a maximum of -x0, the reduced
+    # Hessian negative
+    x, p = ca.MX.sym("x", 3), ca.MX.sym("p", 1)
+    g = ca.vertcat(x[0] - x[1] - 2.0 * x[2], x[2] + 0.5 * x[1] ** 2)
+    saddle = NewtonKKT(x, p, g, [1.0, 0.0, 0.0])
+    r = saddle.solve([0.0, 0.3, 0.0], [0.0], LBX, UBX, [0, 0, 0], nonbasic_order=(1,))
+    assert not r.accepted and "Hessian" in r.reason
+    assert r.x[1] == pytest.approx(0.5, abs=1e-9)       # it did find the stationary point
+    # x0 = x1 + 2 x1^2 guessed interior: its stationary point x1 = -1/4 is beyond x1 >= 0
+    square = _nlp(lambda x1, p: x1 ** 2)
+    r = square.solve([2.0, 0.8, 0.7], [0.0], LBX, UBX, [0, 0, 0], nonbasic_order=(1,))
+    assert not r.accepted
+    assert square.counts == {"tried": 1, "accepted": 0, "steps": r.iterations}
+
+
+def test_active_set():
+    assert list(active_set([1.0, 0.5, 0.0, 1e-9], [0.0] * 4, [1.0] * 4)) == [1, 0, -1, -1]
+
+
+def test_vpp_falls_back_to_sqp_on_a_wrong_guess(vpp):
+    # The default boat at 10 kn, 60 deg sails with the crew on the rail (crew = 1): guessed
+    # in (crew = 0, its lower bound), Newton converges with the crew held in, the bound's
+    # multiplier says the boat wants it out, and the point is SQP's.
+    from carene.sim.vpp import KNOT, VPP
+
+    tws, twa = 10.0 * KNOT, np.radians(60.0)
+    sqp = VPP(vpp.boat, vpp.hull, newton=False)
+    x = sqp.point(10.0 * KNOT, 60.0)["_x"]
+    assert abs(x[6] - 1.0) < 1e-9
+    wrong = x.copy()
+    wrong[6] = 0.0
+    before = vpp.newton_counts
+    xw, okw, status, _ = vpp._warm(tws, twa, x, wrong)
+    assert okw and status.startswith("SQP") and np.abs(xw - x).max() < 1e-6
+    assert vpp.newton_counts["tried"] == before["tried"] + 1
+    assert vpp.newton_counts["accepted"] == before["accepted"]
+    assert "multiplier" in vpp._kkt.last_reason
+    # from the right guess, Newton's answer is SQP's
+    xr, okr, status, _ = vpp._warm(tws, twa, x, x)
+    assert okr and status == "Newton-KKT: converged" and np.abs(xr - x).max() < 1e-6
