@@ -738,12 +738,14 @@ class VPP:
         return dict(self._kkt.counts) if self._kkt is not None else {
             "tried": 0, "accepted": 0, "steps": 0}
 
-    def _warm(self, tws, twa_rad, x0, previous):
-        """The warm start's solve: Newton's method on the KKT conditions at the previous
-        point's active set (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it
-        verifies as a strict local optimum of this point's NLP (balances to 1e-12, free
+    def _warm(self, tws, twa_rad, x0, guess):
+        """A warm start's solve: Newton's method on the KKT conditions at the active set of
+        ``guess`` (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it verifies as a
+        strict local optimum of this point's NLP (balances to 1e-12 of ``force_scale``, free
         unknowns inside their bounds, the bounds' multipliers signed to hold them, the reduced
-        Hessian positive definite); anything else, and with ``newton`` off, SQP from ``x0``."""
+        Hessian positive definite); anything else, and with ``newton`` off, SQP from ``x0``
+        as before. The answer is then SQP's or a verified optimum of the same NLP; on the
+        default polar the two agree to 6e-11 kn (``tests/test_vpp.py``)."""
         if not self.newton:
             return self._solve(tws, twa_rad, x0, "sqp")
         from .kkt import NewtonKKT, active_set
@@ -753,7 +755,7 @@ class VPP:
             c[0] = -1.0                  # minimise -V
             self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
         res = self._kkt.solve(x0, (tws, twa_rad), self.lbx, self.ubx,
-                              active_set(previous, self.lbx, self.ubx),
+                              active_set(guess, self.lbx, self.ubx),
                               # the null space's coordinates: the sails' trim and the crew
                               # first (with them held, the balances fix the boat's state)
                               nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
@@ -823,13 +825,15 @@ class VPP:
         With ``previous`` (the solution ``x0`` came from, the neighbour along TWA) the cold
         start is made only where a branch could have been lost: the warm start failed, the
         speed moved by more than a tenth, or a limit (heel, reef, flat, crew) was taken up or
-        let go between the two points.
+        let go between the two points. The warm start is then solved first by Newton's method
+        at the bounds ``x0`` sits at (the previous point's, and those the secant predictor ran
+        into), verified (:meth:`_warm`; its row's status "Newton-KKT: converged"), else SQP.
         """
         twa = np.radians(twa_deg)
         cold = [0.4 * tws_mps + 0.5, 8.0, 2.0, 0.0, 1.0, 1.0, 1.0, self.hull.box["trim_ref_deg"]]
         starts = [cold] + ([x0] if x0 is not None else [])
         if x0 is not None and previous is not None:
-            warm = self._warm(tws_mps, twa, x0, previous)
+            warm = self._warm(tws_mps, twa, x0, x0)
             tries = [warm]
             if not warm[1] or self._branch_may_change(previous, warm[0]):
                 tries.append(self._solve(tws_mps, twa, cold, "sqp"))
@@ -968,7 +972,8 @@ class VPP:
         limit and depowered, or upright with the crew in (off the wind, where some heel
         also pays): the forward pass keeps the branch it was on until that branch ends.
         Where the next point (in ``walked``, the forward pass' order) is on the other, start
-        the point again from it; going backwards, a replaced point is the next one of its own
+        the point again from it (Newton's method at its active set, verified, else SQP: see
+        :meth:`_warm`); going backwards, a replaced point is the next one of its own
         neighbour."""
         for a, b in zip(walked[-2::-1], walked[::-1]):
             r, n = grid[tws, a], grid[tws, b]
