@@ -1,7 +1,9 @@
-"""Times the default polar (First Class 8, Delft hull, 9 TWS x 31 TWA) and, in the same run,
-python-vpp 1.0.0 (PyPI, the `bench` extra) on its own YD-41 example, and prints the time per
-point of both and their ratio, beside the goals of issue 20 (the 279 points in 0.1 s or less,
-300 times python-vpp a point or more), and how the polar's time grows with its points.
+"""Times the default polar (First Class 8, Delft hull, 9 TWS x 31 TWA) with the warm starts'
+verified Newton-KKT path and with SQP alone, alternated (wall and CPU medians, what each
+solver did, the two polars compared point by point), and, in the same run, python-vpp 1.0.0
+(PyPI, the `bench` extra) on its own YD-41 example, and prints the time per point of both and
+their ratio, beside the goals of issue 20 (the 279 points in 0.1 s or less, 300 times
+python-vpp a point or more), and how the polar's time grows with its points.
 
 Run: python benchmarks/bench_vpp.py [--pvpp-tws N] [--before REV]   (python-vpp on the first N
 wind speeds of its example grid, default 3, to keep the run short; its time per point is what
@@ -31,7 +33,33 @@ ROOT = Path(__file__).resolve().parent.parent
 GOAL_POLAR_S, GOAL_RATIO = 0.1, 300.0
 
 
-def carene_polar():
+def _count_sqp(vpp):
+    """Wrap ``vpp``'s and its spinnaker's SQP solve to count solves and SQP iterations (this
+    benchmark's instances only)."""
+    counts = {"solves": 0, "iterations": 0}
+    for v in (vpp, vpp.for_sails("main+spinnaker")):
+        solve = v._solve
+
+        def counted(tws, twa, x0, method="ipopt", v=v, solve=solve):
+            out = solve(tws, twa, x0, method)
+            if method == "sqp":
+                counts["solves"] += 1
+                counts["iterations"] += v._sqp_buffer[0].stats()["iter_count"]
+            return out
+
+        v._solve = counted
+    return counts
+
+
+def _newton_counts(vpp):
+    c = [v.newton_counts for v in (vpp, vpp.for_sails("main+spinnaker"))]
+    return {k: c[0][k] + c[1][k] for k in c[0]}
+
+
+def carene_polar(repeats: int = 7):
+    """The default polar with the warm starts' Newton-KKT path and with SQP alone (``VPP(...,
+    newton=False)``), alternated ``repeats`` times: wall and CPU medians, what each solver
+    did in one polar, and the two polars compared point by point."""
     t0 = time.perf_counter()
     boat = read_boat(ROOT / "data" / "boat.toml")
     table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
@@ -43,14 +71,30 @@ def carene_polar():
     t3 = time.perf_counter()
     vpp.polar(tws, twa)                # the first solve also builds the derivative functions
     t_first = time.perf_counter() - t3
-    polar, t_solve = timed(lambda: vpp.polar(tws, twa), 5)
+    sqp = VPP(boat, table, newton=False)
+    sqp.polar(tws, twa)
+    vpps = {"fast": vpp, "sqp": sqp}
+    counts = {k: _count_sqp(v) for k, v in vpps.items()}
+    newton0 = _newton_counts(vpp)
+    polars = {k: v.polar(tws, twa) for k, v in vpps.items()}    # one polar counted
+    did = {k: dict(counts[k]) for k in vpps}
+    did["fast"].update({k: v - newton0[k] for k, v in _newton_counts(vpp).items()})
+    wall, cpu = {k: [] for k in vpps}, {k: [] for k in vpps}
+    for _ in range(repeats):
+        for k, v in vpps.items():
+            w, c = time.perf_counter(), time.process_time()
+            v.polar(tws, twa)
+            cpu[k].append(time.process_time() - c)
+            wall[k].append(time.perf_counter() - w)
     grow = []
     for n_tws, n_twa in ((3, 11), (5, 16), (9, 31), (17, 61)):
         grid = (list(np.linspace(4.0, 20.0, n_tws)), list(np.linspace(30.0, 180.0, n_twa)))
         vpp.polar(*grid)
         grow.append((n_tws * n_twa, median_time(lambda g=grid: vpp.polar(*g), 3)))
-    return polar, {"tabulate": t1 - t0, "build": t2 - t1, "rebuild": t_rebuild,
-                   "first": t_first, "solve": t_solve, "grow": grow}
+    return polars, did, {"tabulate": t1 - t0, "build": t2 - t1, "rebuild": t_rebuild,
+                         "first": t_first, "grow": grow,
+                         "wall": {k: float(np.median(v)) for k, v in wall.items()},
+                         "cpu": {k: float(np.median(v)) for k, v in cpu.items()}}
 
 
 def before_and_after(rev: str, repeats: int = 7):
@@ -114,17 +158,36 @@ def main() -> None:
     ap.add_argument("--pvpp-tws", type=int, default=3)
     ap.add_argument("--before", metavar="REV", help="compare with git revision REV's VPP")
     args = ap.parse_args()
-    polar, t = carene_polar()
-    n = len(polar)
     print(f"carene VPP, First Class 8 on the Delft hull, 9 TWS x 31 TWA  [{load_average()}]")
+    polars, did, t = carene_polar()
+    polar, sqp = polars["fast"], polars["sqp"]
+    n = len(polar)
+    solve = t["wall"]["fast"]
     print(f"  tabulate the hull      {t['tabulate']:8.2f} s")
     print(f"  build the NLP          {t['build']:8.2f} s (the first on this hull table, which "
           f"CasADi differentiates; {1e3 * t['rebuild']:.0f} ms for each boat after it)")
     print(f"  first polar            {t['first']:8.2f} s (builds the derivative functions)")
-    print(f"  solve {n} points       {t['solve']:8.2f} s (median of five), "
-          f"{1e3 * t['solve'] / n:.2f} ms a point, {int(polar['converged'].sum())} converged; "
-          f"goal {GOAL_POLAR_S:g} s: {'met' if t['solve'] <= GOAL_POLAR_S else 'NOT met'}")
-    print("  polar time against its points (TWS x TWA grids, median of three):")
+    print(f"  solve {n} points, the Newton-KKT path and SQP alone alternated, medians of seven "
+          f" [{load_average()}]:")
+    for k, name in (("fast", "Newton-KKT + SQP"), ("sqp", "SQP alone       ")):
+        print(f"    {name} {t['wall'][k]:6.3f} s wall, {t['cpu'][k]:6.3f} s CPU, "
+              f"{1e3 * t['wall'][k] / n:.2f} ms a point, "
+              f"{int(polars[k]['converged'].sum())}/{n} converged")
+    print(f"    the fast path {t['wall']['sqp'] / t['wall']['fast']:.2f}x wall, "
+          f"{t['cpu']['sqp'] / t['cpu']['fast']:.2f}x CPU; goal {GOAL_POLAR_S:g} s: "
+          f"{'met' if solve <= GOAL_POLAR_S else 'NOT met'}")
+    f, q = did["fast"], did["sqp"]
+    print(f"    in one polar: Newton-KKT tried {f['tried']} times, accepted {f['accepted']} "
+          f"({100 * f['accepted'] / max(f['tried'], 1):.0f} %), {f['steps']} Newton steps "
+          f"({f['steps'] / max(f['tried'], 1):.1f} a try); then {f['solves']} SQP solves, "
+          f"{f['iterations']} SQP iterations; SQP alone: {q['solves']} solves, "
+          f"{q['iterations']} iterations ({q['iterations'] / max(q['solves'], 1):.1f} a solve)")
+    diff = np.abs(polar["speed_kn"].to_numpy() - sqp["speed_kn"].to_numpy())
+    angles = max(float(np.abs(polar[c] - sqp[c]).max()) for c in ("heel_deg", "leeway_deg", "trim_deg"))
+    print(f"    the same answers: speeds within {diff.max():.1g} kn, heel, leeway and trim "
+          f"within {angles:.1g} deg, sails per point "
+          f"{'the same' if (polar['sails'] == sqp['sails']).all() else 'NOT the same'}")
+    print("  polar time against its points (TWS x TWA grids, median of three, the fast path):")
     for m, dt in t["grow"]:
         print(f"    {m:5d} points: {dt:7.3f} s, {1e3 * dt / m:.2f} ms a point")
     compared = None
@@ -136,7 +199,7 @@ def main() -> None:
               f"speeds: {int(big.sum())} of {len(diff)} points more than 1e-6 kn apart "
               f"(at most {np.abs(diff).max():.2g} kn, today faster by up to {max(diff.max(), 0):.2g} kn), "
               f"the rest within {np.abs(diff[~big]).max():.1g} kn; sails per point "
-              f"{'the same' if same_sails else 'NOT the same'}")
+              f"{'the same' if same_sails else 'NOT the same'}  [{load_average()}]")
         compared = t_before, t_after
     res = python_vpp_points(args.pvpp_tws)
     if res is None:
@@ -146,8 +209,9 @@ def main() -> None:
     print(f"python-vpp 1.0.0, YD-41 example, {m} points: {dt:.2f} s, {1e3 * dt / m:.1f} ms a "
           f"point  [{load_average()}]")
     per = dt / m
-    ratio = per / (t["solve"] / n)
-    print(f"time per point, python-vpp / carene: {ratio:.0f}x (goal {GOAL_RATIO:.0f}x: "
+    ratio = per / (solve / n)
+    print(f"time per point, python-vpp / carene: {ratio:.0f}x with the Newton-KKT path, "
+          f"{per / (t['wall']['sqp'] / n):.0f}x with SQP alone (goal {GOAL_RATIO:.0f}x: "
           f"{'met' if ratio >= GOAL_RATIO else 'NOT met'}); counting "
           f"the first build on the table and the first polar: "
           f"{per / ((t['build'] + t['first']) / n):.0f}x")
