@@ -39,7 +39,7 @@ __all__ = ["KKTResult", "NewtonKKT", "active_set"]
 
 @dataclass(frozen=True)
 class KKTResult:
-    """What :func:`newton_kkt` found.
+    """What :meth:`NewtonKKT.solve` found.
 
     Attributes
     ----------
