@@ -912,25 +912,10 @@ class VPP:
         kite = self.for_sails("main+spinnaker")
         up = list(twa_deg)
         jib_grid, kite_grid = {}, {}
-        for tws in tws_kn:
-            # The spinnaker walks up from its first angle as the main and jib do (walked down
-            # from 180 degrees instead, it kept another branch at three points of the
-            # default polar, up to 0.011 kn slower), so only the main and jib can stop.
-            jib, spin, beaten = self._walk(tws, up), kite._walk(tws, down), 0
-            for twa in up:
-                if jib is not None:
-                    jib_grid[tws, twa] = next(jib)[1]
-                if twa < SPINNAKER_MIN_TWA_DEG:
-                    continue
-                k = kite_grid[tws, twa] = next(spin)[1]
-                if jib is not None:
-                    j = jib_grid[tws, twa]
-                    beaten = beaten + 1 if (j["converged"] and k["converged"] and k["_x"][0]
-                                            > j["_x"][0] * (1.0 + SAIL_SET_STOP_MARGIN)) else 0
-                    if beaten >= 2:
-                        jib = None
-            self._back_pass(jib_grid, tws, [a for a in up if (tws, a) in jib_grid])
-            kite._back_pass(kite_grid, tws, down)
+        for jib, spin in _map_wind_speeds(lambda tws: self._wind_speed(kite, tws, up, down),
+                                          tws_kn, len(tws_kn) * len(up)):
+            jib_grid.update(jib)
+            kite_grid.update(spin)
         self._retry(jib_grid, tws_kn, twa_deg)
         kite._retry(kite_grid, tws_kn, twa_deg)
         for (tws, twa), k in kite_grid.items():
@@ -949,9 +934,39 @@ class VPP:
                 rows.append(k if take else j)
         return self._frame(rows)
 
+    def _wind_speed(self, kite, tws, up, down):
+        """One TWS of :meth:`polar`, the forward and back passes of both sail sets: the main
+        and jib's rows and the spinnaker's, by ``(tws, twa)``."""
+        jib_grid, kite_grid = {}, {}
+        # The spinnaker walks up from its first angle as the main and jib do (walked down
+        # from 180 degrees instead, it kept another branch at three points of the default
+        # polar, up to 0.011 kn slower), so only the main and jib can stop.
+        jib, spin, beaten = self._walk(tws, up), kite._walk(tws, down), 0
+        for twa in up:
+            if jib is not None:
+                jib_grid[tws, twa] = next(jib)[1]
+            if twa < SPINNAKER_MIN_TWA_DEG:
+                continue
+            k = kite_grid[tws, twa] = next(spin)[1]
+            if jib is not None:
+                j = jib_grid[tws, twa]
+                beaten = beaten + 1 if (j["converged"] and k["converged"] and k["_x"][0]
+                                        > j["_x"][0] * (1.0 + SAIL_SET_STOP_MARGIN)) else 0
+                if beaten >= 2:
+                    jib = None
+        self._back_pass(jib_grid, tws, [a for a in up if (tws, a) in jib_grid])
+        kite._back_pass(kite_grid, tws, down)
+        return jib_grid, kite_grid
+
     @staticmethod
     def _frame(rows) -> pd.DataFrame:
         return pd.DataFrame(rows).drop(columns=["_x"]).astype({"converged": bool})
+
+    def _wind_speed_set(self, tws, twa_deg):
+        """One TWS of :meth:`_polar_set`: its forward and back passes, rows by ``(tws, twa)``."""
+        grid = {(tws, twa): r for twa, r in self._walk(tws, twa_deg)}
+        self._back_pass(grid, tws, list(twa_deg))
+        return grid
 
     def _walk(self, tws, twa_deg):
         """The forward pass along one TWS: ``(twa, row)`` a point at a time, each started
@@ -1016,12 +1031,63 @@ class VPP:
         IPOPT; if none converges it keeps its failed status.
         """
         grid = {}
-        for tws in tws_kn:
-            for twa, r in self._walk(tws, twa_deg):
-                grid[tws, twa] = r
-            self._back_pass(grid, tws, list(twa_deg))
+        for rows in _map_wind_speeds(lambda tws: self._wind_speed_set(tws, twa_deg), tws_kn,
+                                     len(tws_kn) * len(twa_deg)):
+            grid.update(rows)
         self._retry(grid, tws_kn, twa_deg)
         return self._frame([grid[t, a] for t in tws_kn for a in twa_deg])
+
+
+#: A polar of this many points or more is solved in two processes (forked) where there are two
+#: cores: its wind speeds are independent until the retries, which stay in this process, so
+#: the polar is the same. On the 2-core machine, ``carene vpp --tws 4:20:0.25 --twa
+#: 30:180:0.5`` (19 565 points) took 9.7-13 s in one process and 6.5-6.8 s in two (load
+#: average 1.5); the default 279 points 0.45 s and 0.50 s: the fork and the rows' trip back
+#: cost more than they save there.
+PARALLEL_MIN_POINTS = 4000
+
+
+def _map_wind_speeds(solve, tws_kn, n_points):
+    """``[solve(tws) for tws in tws_kn]``, in two processes for a large polar (see
+    :data:`PARALLEL_MIN_POINTS`): the child forked from this one solves every other wind speed
+    and sends its rows back through a pipe. Only from a main process with one thread (a
+    worker of ``carene sweep`` or a thread pool is already one of many), where ``os.fork``
+    exists. Should the child fail, its wind speeds are solved here."""
+    import multiprocessing
+    import os
+    import threading
+
+    tws_kn = list(tws_kn)
+    if (n_points < PARALLEL_MIN_POINTS or len(tws_kn) < 2 or (os.cpu_count() or 1) < 2
+            or not hasattr(os, "fork") or multiprocessing.parent_process() is not None
+            or threading.active_count() > 1):
+        return [solve(t) for t in tws_kn]
+    import pickle
+
+    theirs_tws = tws_kn[1::2]
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:                                   # the child: solve, send, and leave at once
+        status = 1
+        try:
+            os.close(read)
+            data = pickle.dumps([solve(t) for t in theirs_tws], pickle.HIGHEST_PROTOCOL)
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(data)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write)
+    try:
+        mine = [solve(t) for t in tws_kn[0::2]]
+    finally:
+        with os.fdopen(read, "rb") as pipe:
+            data = pipe.read()
+        _, status = os.waitpid(pid, 0)
+    theirs = pickle.loads(data) if status == 0 and data else [solve(t) for t in theirs_tws]
+    out = [None] * len(tws_kn)
+    out[0::2], out[1::2] = mine, theirs
+    return out
 
 
 _X_COLUMNS = ("speed_kn", "heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew",

@@ -651,3 +651,33 @@ def test_newton_fast_path_gives_sqps_polar(vpp):
         assert np.abs(fast[c] - sqp[c]).max() < 1e-4, c
     assert (fast["status"] == "Newton-KKT: converged").sum() > 200
     assert not sqp["status"].str.startswith("Newton").any()
+
+
+@pytest.mark.parametrize("child_fails", [False, True])
+def test_polar_in_two_processes_is_the_same(vpp, monkeypatch, child_fails):
+    # A large polar's wind speeds are solved in two processes (sim.vpp.PARALLEL_MIN_POINTS):
+    # here forced on a small one, the same rows, bit for bit, as in one process; where the
+    # child fails (its rows cannot be pickled), this process solves its wind speeds.
+    import os
+    import pickle
+    import threading
+
+    import carene.sim.vpp as vpp_module
+
+    tws, twa = [6.0, 10.0, 14.0], list(np.arange(40.0, 181.0, 20.0))
+    one = vpp.polar(tws, twa)
+    forks = []
+    fork = os.fork
+
+    def counted():
+        forks.append(1)
+        return fork()
+
+    monkeypatch.setattr(vpp_module, "PARALLEL_MIN_POINTS", 1)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)   # pytest-xdist's own threads
+    monkeypatch.setattr(os, "fork", counted)
+    if child_fails:
+        monkeypatch.setattr(pickle, "dumps", lambda *a, **k: 1 / 0)
+    two = vpp.polar(tws, twa)
+    assert len(forks) == 1
+    assert one.equals(two)
