@@ -113,9 +113,12 @@ class NewtonKKT:
         self.counts = {"tried": 0, "accepted": 0, "steps": 0}
 
     def _step(self, k: int):
-        """The buffer of ``(x, p, P_B, P_N, lo, hi) -> (g, J, lam, step, Z^T H Z, (max |g|,
-        max |reduced gradient|, how far x + step leaves [lo, hi]))`` with ``k`` null-space
-        directions, built once for each ``k``."""
+        """The buffer of ``(x, p, P_B, P_N, lo, hi, active, lo_m, hi_m) -> (g, J, lam, step,
+        Z^T H Z, lam_x, checks)`` with ``k`` null-space directions, built once for each ``k``.
+        The checks: max |g|, max |reduced gradient|, how far ``x + step`` leaves ``[lo,
+        hi]``, how far ``x`` is inside ``[lo_m, hi_m]`` (negative: outside), the smallest
+        active bound's multiplier times its side (``active``: -1, +1, or 0 where free), and
+        the basis' condition number (1-norm)."""
         if k not in self._steps:
             import casadi as ca
 
@@ -123,6 +126,7 @@ class NewtonKKT:
             x, p = ca.MX.sym("x", n), ca.MX.sym("p", self._p.numel())
             pb, pn = ca.MX.sym("P_B", n, m), ca.MX.sym("P_N", n, k)
             lo, hi = ca.MX.sym("lo", n), ca.MX.sym("hi", n)
+            act, lo_m, hi_m = ca.MX.sym("active", n), ca.MX.sym("lo_m", n), ca.MX.sym("hi_m", n)
             c = ca.DM(self.c)
             g, jac = self._gj(x, p)
             jb = ca.mtimes(jac, pb)
@@ -146,16 +150,22 @@ class NewtonKKT:
                 step = ca.mtimes(pb, ca.solve(jb, -g))
                 hzz, rmax = ca.MX(0, 0), ca.MX(0.0)
             xn = x + step
-            diag = ca.vertcat(ca.mmax(ca.fabs(g)), rmax, ca.mmax(ca.fmax(xn - hi, lo - xn)))
-            f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn, lo, hi],
-                            [g, jac.T, lam, step, ca.densify(hzz), diag])
+            side = ca.fabs(act)
+            lam_x = -(c + ca.mtimes(jac.T, lam)) * side
+            held = ca.mmin(lam_x * act + (1.0 - side) * 1e300)
+            inside = ca.mmin(ca.fmin(x - lo_m, hi_m - x))
+            cond = ca.mmax(ca.sum1(ca.fabs(jb))) * ca.mmax(ca.sum1(ca.fabs(ca.solve(jb, ca.DM.eye(m)))))
+            diag = ca.vertcat(ca.mmax(ca.fabs(g)), rmax, ca.mmax(ca.fmax(xn - hi, lo - xn)),
+                              inside, held, cond)
+            f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn, lo, hi, act, lo_m, hi_m],
+                            [g, jac.T, lam, step, ca.densify(hzz), lam_x, diag])
             buf, run = f.buffer()
             # column-major: a (rows, cols) matrix is a C-ordered (cols, rows) array (J^T out,
             # J read)
-            args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n)),
-                    np.zeros(n), np.zeros(n)]
+            args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n))] \
+                + [np.zeros(n) for _ in range(5)]
             res = [np.zeros(m), np.zeros((m, n)), np.zeros(m), np.zeros(n), np.zeros((k, k)),
-                   np.zeros(3)]
+                   np.zeros(n), np.zeros(6)]
             for i, a in enumerate(args):
                 buf.set_arg(i, memoryview(a))
             for i, r in enumerate(res):
@@ -167,12 +177,13 @@ class NewtonKKT:
         self.last_reason = reason
         return KKTResult(res.x, res.lam_g, res.lam_x, res.g, res.iterations, False, reason)
 
-    def _layout(self, active, nonbasic_order, lbx, ubx):
-        """What an active set fixes, once for each: (k, the free and fixed unknowns, the
-        basic ones' selection P_B^T, the others' P_N^T, where an iterate has left the bounds
-        (5 % of the range beyond; the fixed unknowns never), and where a free unknown must
-        end (``margin`` inside)."""
-        key = (active.tobytes(), nonbasic_order, lbx.tobytes(), ubx.tobytes())
+    def _layout(self, active, nonbasic_order, lbx, ubx, margin):
+        """What an active set fixes, once for each: (k, the free unknowns, those at their
+        upper and lower bounds, the inputs of the step's function from ``P_B^T`` on: the basic
+        unknowns' selection, the others', where an iterate has left the bounds (5 % of the
+        range beyond; the fixed unknowns never), the active set, and where a free unknown must
+        end (``margin`` inside))."""
+        key = (active.tobytes(), nonbasic_order, lbx.tobytes(), ubx.tobytes(), margin)
         lay = self._layouts.get(key)
         if lay is None:
             n, m = self.n, self.m
@@ -186,11 +197,13 @@ class NewtonKKT:
             if len(free) >= m:
                 pbt[np.arange(m), basic] = 1.0
                 pnt[np.arange(k), nonbasic] = 1.0
-            span = ubx - lbx
-            lo = np.where(active == 0, lbx - 0.05 * span, -np.inf)
-            hi = np.where(active == 0, ubx + 0.05 * span, np.inf)
-            lay = (k, np.array(free, int), np.flatnonzero(active != 0), np.array(basic, int),
-                   pbt, pnt, lo, hi)
+            span, is_free = ubx - lbx, active == 0
+            big = 1e300
+            inputs = (pbt, pnt, np.where(is_free, lbx - 0.05 * span, -big),
+                      np.where(is_free, ubx + 0.05 * span, big), active.astype(float),
+                      np.where(is_free, lbx + margin * np.maximum(1.0, np.abs(lbx)), -big),
+                      np.where(is_free, ubx - margin * np.maximum(1.0, np.abs(ubx)), big))
+            lay = (k, free, np.flatnonzero(active == 1), np.flatnonzero(active == -1), inputs)
             self._layouts[key] = lay
         return lay
 
@@ -230,25 +243,28 @@ class NewtonKKT:
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         active = np.asarray(active, int)
         nonbasic_order = None if nonbasic_order is None else tuple(nonbasic_order)
-        x = np.array(x0, float)
-        x[active == 1], x[active == -1] = ubx[active == 1], lbx[active == -1]
         self.counts["tried"] += 1
-        k, free, fixed, basic, pbt, pnt, lo, hi = self._layout(active, nonbasic_order, lbx, ubx)
+        k, free, up, down, inputs = self._layout(active, nonbasic_order, lbx, ubx, margin)
+        x = np.array(x0, float)
+        x[up], x[down] = ubx[up], lbx[down]
         if len(free) < m:
+            self.last_reason = "more active bounds than the equalities leave"
             return KKTResult(x, np.full(m, np.nan), np.zeros(n), np.full(m, np.nan), 0, False,
-                             "more active bounds than the equalities leave")
+                             self.last_reason)
         entry = self._step(k)
-        buf, run, (xa, pa, pba, pna, loa, hia), (g, jac, lam, step, hzz, diag), last = entry
-        pa[:] = p
-        if last is not pbt:             # the selections and box of another active set
-            pba[:], pna[:], loa[:], hia[:] = pbt, pnt, lo, hi
-            entry[4] = pbt
+        buf, run, args, (g, jac, lam, step, hzz, lam_x, diag), last = entry
+        xa = args[0]
+        args[1][:] = p
+        if last is not inputs:          # the selections and boxes of another active set
+            for a, v in zip(args[2:], inputs):
+                a[:] = v
+            entry[4] = inputs
         it = 0
         reason = None
         while True:
             xa[:] = x
             run()
-            gmax, rmax, excess = diag.tolist()
+            gmax, rmax, excess, inside, held, cond = diag.tolist()
             if buf.ret() != 0:
                 reason = "singular basis or reduced Hessian"
                 break
@@ -266,24 +282,19 @@ class NewtonKKT:
             x = x + step
             it += 1
         self.counts["steps"] += it
-        lam_g = lam.copy()
-        lam_x = np.zeros(n)
-        lam_x[fixed] = -(c[fixed] + jac[:, fixed].T @ lam_g)
-        res = KKTResult(x, lam_g, lam_x, g.copy(), it, False, reason or "converged")
+        res = KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, False, reason or "converged")
         self.last_reason = res.reason
         if reason is not None:
             return res
-        xf, lf, uf = x[free], lbx[free], ubx[free]
-        if np.any(xf < lf + margin * np.maximum(1.0, np.abs(lf))) or \
-                np.any(xf > uf - margin * np.maximum(1.0, np.abs(uf))):
+        if not inside >= 0.0:
             return self._reject(res, "a free unknown at or beyond its bound")
-        if np.any(lam_x[fixed] * active[fixed] < min_multiplier * max(np.max(np.abs(c)), 1e-300)):
+        if not held >= min_multiplier * max(np.max(np.abs(c)), 1e-300):
             return self._reject(res, "a bound's multiplier of the wrong sign (or zero)")
         # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null space)
-        sv = np.linalg.svd(jac[:, basic], compute_uv=False)
-        if sv[-1] <= 1e-10 * sv[0]:
+        if not cond <= 1e10:
             return self._reject(res, "an ill-conditioned basis")
-        if k and np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() <= 0.0:
+        if k and not (hzz[0, 0] > 0.0 if k == 1 else
+                      np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() > 0.0):
             return self._reject(res, "reduced Hessian not positive definite")
         self.counts["accepted"] += 1
-        return KKTResult(x, lam_g, lam_x, res.g, it, True, "converged")
+        return KKTResult(x, res.lam_g, res.lam_x, res.g, it, True, "converged")

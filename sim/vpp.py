@@ -754,8 +754,10 @@ class VPP:
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
             self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
-        res = self._kkt.solve(x0, (tws, twa_rad), self.lbx, self.ubx,
-                              active_set(guess, self.lbx, self.ubx),
+            # the bounds converted once, as the SQP's are
+            self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
+        lbx, ubx = self._kkt_bounds
+        res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active_set(guess, lbx, ubx),
                               # the null space's coordinates: the sails' trim and the crew
                               # first (with them held, the balances fix the boat's state)
                               nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
