@@ -598,10 +598,14 @@ class VPP:
     hull : HullTable
     """
 
-    def __init__(self, boat, hull: HullTable, sail_set: str = "main+jib", spinnaker: bool = True):
+    def __init__(self, boat, hull: HullTable, sail_set: str = "main+jib", spinnaker: bool = True,
+                 newton: bool = True):
         import casadi as ca
 
         self.boat, self.hull, self.sail_set = boat, hull, sail_set
+        # the warm start's verified Newton-KKT fast path (see _warm); False: SQP alone
+        self.newton = bool(newton)
+        self._kkt = None
         # downwind the polar tries the spinnaker too, where the boat has one (ORC tables)
         self.spinnaker = bool(spinnaker and sail_set == "main+jib"
                               and getattr(boat.sails, "spinnaker_area_m2", 0.0) > 0
@@ -657,7 +661,7 @@ class VPP:
             "calc_lam_p": False, "calc_f": False, "bound_consistency": False,
             "qpsol_options": {"print_iter": False, "print_header": False, "max_iter": 50,
                               "error_on_fail": False}})
-        self._ipopt = self._bounds = None
+        self._ipopt = self._bounds = self._sqp_buffer = self._aero_buffer = None
         b = hull.box
         self.lbx = [b["speed_mps"][0], 0.0, b["leeway_deg"][0], b["rudder_deg"][0], 0.3, FLAT_MIN, 0.0,
                     b["trim_deg"][0]]
@@ -692,20 +696,74 @@ class VPP:
         import casadi as ca
 
         solver = self._solver(method)
-        if self._bounds is None:      # converted once: each conversion costs ~20 us
-            self._bounds = [ca.DM(self.lbx), ca.DM(self.ubx), ca.DM.zeros(N_BALANCES),
-                            ca.DM.zeros(N_BALANCES), ca.DM.zeros(N_UNKNOWNS),
-                            ca.DM.zeros(N_BALANCES)]
-        # positional inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0; outputs x, f, g, ...
-        out = solver.call([np.asarray(x0, float), np.array([tws, twa_rad])] + self._bounds)
-        st = solver.stats()
-        x = np.array(out[0].nonzeros())
-        g = np.array(out[2].nonzeros()) * self.force_scale
+        if method == "sqp":
+            # through a buffer: a call's conversions of its inputs and outputs cost ~80 us
+            if self._sqp_buffer is None:
+                buf, run = solver.buffer()
+                args = [np.zeros(N_UNKNOWNS), np.zeros(2), np.array(self.lbx, float),
+                        np.array(self.ubx, float), np.zeros(N_BALANCES), np.zeros(N_BALANCES),
+                        np.zeros(N_UNKNOWNS), np.zeros(N_BALANCES)]
+                outs = [np.zeros(N_UNKNOWNS), np.zeros(1), np.zeros(N_BALANCES),
+                        np.zeros(N_UNKNOWNS), np.zeros(N_BALANCES), np.zeros(2)]
+                for i, a in enumerate(args):
+                    buf.set_arg(i, memoryview(a))
+                for i, o in enumerate(outs):
+                    buf.set_res(i, memoryview(o))
+                self._sqp_buffer = (buf, run, args, outs)
+            buf, run, args, outs = self._sqp_buffer
+            # positional inputs x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0; outputs x, f, g, ...
+            args[0][:] = x0
+            args[1][:] = (tws, twa_rad)
+            run()
+            st = buf.stats()
+            x, g = outs[0].copy(), outs[2] * self.force_scale
+        else:
+            if self._bounds is None:      # converted once: each conversion costs ~20 us
+                self._bounds = [ca.DM(self.lbx), ca.DM(self.ubx), ca.DM.zeros(N_BALANCES),
+                                ca.DM.zeros(N_BALANCES), ca.DM.zeros(N_UNKNOWNS),
+                                ca.DM.zeros(N_BALANCES)]
+            out = solver.call([np.asarray(x0, float), np.array([tws, twa_rad])] + self._bounds)
+            st = solver.stats()
+            x = np.array(out[0].nonzeros())
+            g = np.array(out[2].nonzeros()) * self.force_scale
         ok = bool(st["success"])
         if ok and method == "sqp":
             # sqpmethod's success is on its own tolerances: hold it to the balances too
             ok = float(np.max(np.abs(g))) < 1e-7 * self.force_scale
         return x, ok, f"{'SQP' if method == 'sqp' else 'IPOPT'}: {st['return_status']}", g
+
+    @property
+    def newton_counts(self) -> dict:
+        """The Newton-KKT fast path's counts so far: solves tried, accepted, Newton steps."""
+        return dict(self._kkt.counts) if self._kkt is not None else {
+            "tried": 0, "accepted": 0, "steps": 0}
+
+    def _warm(self, tws, twa_rad, x0, guess):
+        """A warm start's solve: Newton's method on the KKT conditions at the active set of
+        ``guess`` (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it verifies as a
+        strict local optimum of this point's NLP (balances to 1e-12 of ``force_scale``, free
+        unknowns inside their bounds, the bounds' multipliers signed to hold them, the reduced
+        Hessian positive definite); anything else, and with ``newton`` off, SQP from ``x0``
+        as before. The answer is then SQP's or a verified optimum of the same NLP; on the
+        default polar the two agree to 6e-11 kn (``tests/test_vpp.py``)."""
+        if not self.newton:
+            return self._solve(tws, twa_rad, x0, "sqp")
+        from .kkt import NewtonKKT, active_set
+
+        if self._kkt is None:
+            c = np.zeros(N_UNKNOWNS)
+            c[0] = -1.0                  # minimise -V
+            self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
+            # the bounds converted once, as the SQP's are
+            self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
+        lbx, ubx = self._kkt_bounds
+        res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active_set(guess, lbx, ubx),
+                              # the null space's coordinates: the sails' trim and the crew
+                              # first (with them held, the balances fix the boat's state)
+                              nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
+        if not res.accepted:
+            return self._solve(tws, twa_rad, x0, "sqp")
+        return res.x, True, "Newton-KKT: converged", res.g * self.force_scale
 
     def _vmg_solver(self, method):
         """The NLP of the best VMG: the point's unknowns and the TWA, VMG the objective."""
@@ -769,13 +827,15 @@ class VPP:
         With ``previous`` (the solution ``x0`` came from, the neighbour along TWA) the cold
         start is made only where a branch could have been lost: the warm start failed, the
         speed moved by more than a tenth, or a limit (heel, reef, flat, crew) was taken up or
-        let go between the two points.
+        let go between the two points. The warm start is then solved first by Newton's method
+        at the bounds ``x0`` sits at (the previous point's, and those the secant predictor ran
+        into), verified (:meth:`_warm`; its row's status "Newton-KKT: converged"), else SQP.
         """
         twa = np.radians(twa_deg)
         cold = [0.4 * tws_mps + 0.5, 8.0, 2.0, 0.0, 1.0, 1.0, 1.0, self.hull.box["trim_ref_deg"]]
         starts = [cold] + ([x0] if x0 is not None else [])
         if x0 is not None and previous is not None:
-            warm = self._solve(tws_mps, twa, x0, "sqp")
+            warm = self._warm(tws_mps, twa, x0, x0)
             tries = [warm]
             if not warm[1] or self._branch_may_change(previous, warm[0]):
                 tries.append(self._solve(tws_mps, twa, cold, "sqp"))
@@ -789,7 +849,18 @@ class VPP:
     def _row(self, tws_mps, twa_deg, x, success, status, g) -> dict:
         """A point's row of the polar table."""
         twa = np.radians(twa_deg)
-        awa, aws = self._aero.call([x, np.array([tws_mps, twa])])[0].nonzeros()
+        if self._aero_buffer is None:       # a buffer: a call's conversions cost ~20 us
+            buf, run = self._aero.buffer()
+            arrays = (np.zeros(N_UNKNOWNS), np.zeros(2), np.zeros(2))
+            buf.set_arg(0, memoryview(arrays[0]))
+            buf.set_arg(1, memoryview(arrays[1]))
+            buf.set_res(0, memoryview(arrays[2]))
+            self._aero_buffer = (buf, run) + arrays
+        _, run, xa, pa, out = self._aero_buffer
+        xa[:] = x
+        pa[:] = (tws_mps, twa)
+        run()
+        awa, aws = out.tolist()
         tested = self.hull.box.get("tested")
         outside = bool(tested) and not (
             tested["speed"][0] - 1e-9 <= x[0] <= tested["speed"][1] + 1e-9
@@ -822,7 +893,7 @@ class VPP:
         if sail_set != "main+spinnaker" or not self.spinnaker:
             raise ValueError(f"this VPP has no sail set {sail_set!r}")
         if self._kite is None:
-            self._kite = VPP(self.boat, self.hull, "main+spinnaker")
+            self._kite = VPP(self.boat, self.hull, "main+spinnaker", newton=self.newton)
         return self._kite
 
     def polar(self, tws_kn, twa_deg) -> pd.DataFrame:
@@ -843,25 +914,10 @@ class VPP:
         kite = self.for_sails("main+spinnaker")
         up = list(twa_deg)
         jib_grid, kite_grid = {}, {}
-        for tws in tws_kn:
-            # The spinnaker walks up from its first angle as the main and jib do (walked down
-            # from 180 degrees instead, it kept another branch at three points of the
-            # default polar, up to 0.011 kn slower), so only the main and jib can stop.
-            jib, spin, beaten = self._walk(tws, up), kite._walk(tws, down), 0
-            for twa in up:
-                if jib is not None:
-                    jib_grid[tws, twa] = next(jib)[1]
-                if twa < SPINNAKER_MIN_TWA_DEG:
-                    continue
-                k = kite_grid[tws, twa] = next(spin)[1]
-                if jib is not None:
-                    j = jib_grid[tws, twa]
-                    beaten = beaten + 1 if (j["converged"] and k["converged"] and k["_x"][0]
-                                            > j["_x"][0] * (1.0 + SAIL_SET_STOP_MARGIN)) else 0
-                    if beaten >= 2:
-                        jib = None
-            self._back_pass(jib_grid, tws, [a for a in up if (tws, a) in jib_grid])
-            kite._back_pass(kite_grid, tws, down)
+        for jib, spin in _map_wind_speeds(lambda tws: self._wind_speed(kite, tws, up, down),
+                                          tws_kn, len(tws_kn) * len(up)):
+            jib_grid.update(jib)
+            kite_grid.update(spin)
         self._retry(jib_grid, tws_kn, twa_deg)
         kite._retry(kite_grid, tws_kn, twa_deg)
         for (tws, twa), k in kite_grid.items():
@@ -880,9 +936,39 @@ class VPP:
                 rows.append(k if take else j)
         return self._frame(rows)
 
+    def _wind_speed(self, kite, tws, up, down):
+        """One TWS of :meth:`polar`, the forward and back passes of both sail sets: the main
+        and jib's rows and the spinnaker's, by ``(tws, twa)``."""
+        jib_grid, kite_grid = {}, {}
+        # The spinnaker walks up from its first angle as the main and jib do (walked down
+        # from 180 degrees instead, it kept another branch at three points of the default
+        # polar, up to 0.011 kn slower), so only the main and jib can stop.
+        jib, spin, beaten = self._walk(tws, up), kite._walk(tws, down), 0
+        for twa in up:
+            if jib is not None:
+                jib_grid[tws, twa] = next(jib)[1]
+            if twa < SPINNAKER_MIN_TWA_DEG:
+                continue
+            k = kite_grid[tws, twa] = next(spin)[1]
+            if jib is not None:
+                j = jib_grid[tws, twa]
+                beaten = beaten + 1 if (j["converged"] and k["converged"] and k["_x"][0]
+                                        > j["_x"][0] * (1.0 + SAIL_SET_STOP_MARGIN)) else 0
+                if beaten >= 2:
+                    jib = None
+        self._back_pass(jib_grid, tws, [a for a in up if (tws, a) in jib_grid])
+        kite._back_pass(kite_grid, tws, down)
+        return jib_grid, kite_grid
+
     @staticmethod
     def _frame(rows) -> pd.DataFrame:
         return pd.DataFrame(rows).drop(columns=["_x"]).astype({"converged": bool})
+
+    def _wind_speed_set(self, tws, twa_deg):
+        """One TWS of :meth:`_polar_set`: its forward and back passes, rows by ``(tws, twa)``."""
+        grid = {(tws, twa): r for twa, r in self._walk(tws, twa_deg)}
+        self._back_pass(grid, tws, list(twa_deg))
+        return grid
 
     def _walk(self, tws, twa_deg):
         """The forward pass along one TWS: ``(twa, row)`` a point at a time, each started
@@ -903,7 +989,8 @@ class VPP:
         limit and depowered, or upright with the crew in (off the wind, where some heel
         also pays): the forward pass keeps the branch it was on until that branch ends.
         Where the next point (in ``walked``, the forward pass' order) is on the other, start
-        the point again from it; going backwards, a replaced point is the next one of its own
+        the point again from it (Newton's method at its active set, verified, else SQP: see
+        :meth:`_warm`); going backwards, a replaced point is the next one of its own
         neighbour."""
         for a, b in zip(walked[-2::-1], walked[::-1]):
             r, n = grid[tws, a], grid[tws, b]
@@ -911,7 +998,7 @@ class VPP:
                     self._heel_bound(r["_x"]) == self._heel_bound(n["_x"])
                     and not self._branch_may_change(r["_x"], n["_x"])):
                 continue
-            back = self._solve(tws * KNOT, np.radians(a), n["_x"], "sqp")
+            back = self._warm(tws * KNOT, np.radians(a), n["_x"], n["_x"])
             if back[1] and back[0][0] > r["_x"][0] * (1 + 1e-9):
                 grid[tws, a] = self._row(tws * KNOT, a, *back)
 
@@ -946,12 +1033,63 @@ class VPP:
         IPOPT; if none converges it keeps its failed status.
         """
         grid = {}
-        for tws in tws_kn:
-            for twa, r in self._walk(tws, twa_deg):
-                grid[tws, twa] = r
-            self._back_pass(grid, tws, list(twa_deg))
+        for rows in _map_wind_speeds(lambda tws: self._wind_speed_set(tws, twa_deg), tws_kn,
+                                     len(tws_kn) * len(twa_deg)):
+            grid.update(rows)
         self._retry(grid, tws_kn, twa_deg)
         return self._frame([grid[t, a] for t in tws_kn for a in twa_deg])
+
+
+#: A polar of this many points or more is solved in two processes (forked) where there are two
+#: cores: its wind speeds are independent until the retries, which stay in this process, so
+#: the polar is the same. On the 2-core machine, ``carene vpp --tws 4:20:0.25 --twa
+#: 30:180:0.5`` (19 565 points) took 9.7-13 s in one process and 6.5-6.8 s in two (load
+#: average 1.5); the default 279 points 0.45 s and 0.50 s: the fork and the rows' trip back
+#: cost more than they save there.
+PARALLEL_MIN_POINTS = 4000
+
+
+def _map_wind_speeds(solve, tws_kn, n_points):
+    """``[solve(tws) for tws in tws_kn]``, in two processes for a large polar (see
+    :data:`PARALLEL_MIN_POINTS`): the child forked from this one solves every other wind speed
+    and sends its rows back through a pipe. Only from a main process with one thread (a
+    worker of ``carene sweep`` or a thread pool is already one of many), where ``os.fork``
+    exists. Should the child fail, its wind speeds are solved here."""
+    import multiprocessing
+    import os
+    import threading
+
+    tws_kn = list(tws_kn)
+    if (n_points < PARALLEL_MIN_POINTS or len(tws_kn) < 2 or (os.cpu_count() or 1) < 2
+            or not hasattr(os, "fork") or multiprocessing.parent_process() is not None
+            or threading.active_count() > 1):
+        return [solve(t) for t in tws_kn]
+    import pickle
+
+    theirs_tws = tws_kn[1::2]
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:                                   # the child: solve, send, and leave at once
+        status = 1
+        try:
+            os.close(read)
+            data = pickle.dumps([solve(t) for t in theirs_tws], pickle.HIGHEST_PROTOCOL)
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(data)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write)
+    try:
+        mine = [solve(t) for t in tws_kn[0::2]]
+    finally:
+        with os.fdopen(read, "rb") as pipe:
+            data = pipe.read()
+        _, status = os.waitpid(pid, 0)
+    theirs = pickle.loads(data) if status == 0 and data else [solve(t) for t in theirs_tws]
+    out = [None] * len(tws_kn)
+    out[0::2], out[1::2] = mine, theirs
+    return out
 
 
 _X_COLUMNS = ("speed_kn", "heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew",
