@@ -401,6 +401,21 @@ class DelftHull:
             + helm**2 / (np.pi * FOIL_SPAN_EFFICIENCY * f["ar_rudder"]))
         return d_keel, d_rudder
 
+    def _wetted_areas(self, heel_deg, tc, s_canoe):
+        """The canoe body's wetted area heeled, and with the keel's and rudder's (m^2)."""
+        g = self.geometry
+        canoe_area = s_canoe * self._wetted_heel_factor(heel_deg, tc)
+        return canoe_area, canoe_area + 2 * (g.keel_area_m2 + g.rudder_area_m2)
+
+    def wetted_area_m2(self, heel_deg, displacement_kg, water: Water) -> np.ndarray:
+        """The wetted area (m^2, canoe body heeled, keel and rudder) at these heels and
+        displacements: :meth:`forces`' ``wetted_area_m2`` without the rest (the hull table
+        of a fitted hull needs it alone)."""
+        heel, disp = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, float))
+                                           for a in (heel_deg, displacement_kg)))
+        _, tc, _, s_canoe = self._hydrostatics(disp, water.rho)
+        return self._wetted_areas(heel, tc, s_canoe)[1]
+
     # ---------------------------------------------------------------- the whole torsor
     def forces(self, speed_mps, heel_deg, trim_deg, leeway_deg, displacement_kg,
                water: Water, rudder_deg=0.0) -> pd.DataFrame:
@@ -426,8 +441,7 @@ class DelftHull:
         q = 0.5 * rho * v**2
         rhogv = rho * GRAVITY * vc
 
-        canoe_area = s_canoe * self._wetted_heel_factor(heel, tc)
-        area = canoe_area + 2 * (g.keel_area_m2 + g.rudder_area_m2)
+        canoe_area, area = self._wetted_areas(heel, tc, s_canoe)
         cf = ittc1957(v * g.lwl_m / nu)
         # the keel and rudder on their own Reynolds numbers (mean chords) and form factors
         if self.foil_reynolds:

@@ -381,8 +381,11 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         pts = {k: np.asarray(a)[::n_same] for k, a in pts.items()}
         v = pts["speed_mps"]
         trim = full_trim[::n_same]
+        # the Delft hull without its rudder: for the rudder's increment, else its wetted area
+        # alone (the trim tables)
         no_rudder = delft.forces(v, pts["heel_deg"], trim, pts["leeway_deg"],
-                                 displacement_kg, sea, 0.0)
+                                 displacement_kg, sea, 0.0) \
+            if increment or not hasattr(delft, "wetted_area_m2") else None
         v_fit = np.clip(v, tested_speeds[0], tested_speeds[-1])
         # Beyond the tested speeds a force or moment keeps its coefficient (goes as V^2).
         carry = (v / v_fit) ** 2
@@ -392,6 +395,18 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
                   "leeway": pts["leeway_deg"], "displacement": np.full(v.shape, displacement_kg),
                   "rudder": pts["rudder_deg"]}
         mixed = (pts["leeway_deg"] < 0) & (pts["heel_deg"] > 0)
+        # The quarter the tank tested (heel, leeway >= 0) and its mirror image say nothing
+        # of heel and leeway of opposite signs (a boat starting or tacking sails there);
+        # that quadrant is extended additively from the two tested lines that bound it:
+        # f(heel, leeway) = f(heel, 0) + f(0, leeway) - f(0, 0).
+        if mixed.any():
+            sub = {k: np.asarray(a)[mixed] for k, a in points.items()}
+            zero = np.zeros(int(mixed.sum()))
+            lines = [{**sub, "heel": h, "leeway": b}
+                     for h, b in ((sub["heel"], zero), (zero, sub["leeway"]), (zero, zero))]
+        # every response evaluated at each distinct point once (the grids repeat their
+        # clamped points: a tenth of the work), the points shared by the responses
+        distinct = _Distinct()
 
         def predict(name):
             model = fitted.models[name]
@@ -399,25 +414,23 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
             # interpolation between the levels 0 and 2 deg would make it linear there, and the
             # boat sailing downwind at a fraction of a degree pays twice the induced drag.
             square = ("leeway",) if model.symmetry == "even" else ()
-            out = model.predict(points, square_axes=square)
-            # The quarter the tank tested (heel, leeway >= 0) and its mirror image say nothing
-            # of heel and leeway of opposite signs (a boat starting or tacking sails there);
-            # that quadrant is extended additively from the two tested lines that bound it:
-            # f(heel, leeway) = f(heel, 0) + f(0, leeway) - f(0, 0).
+            out = distinct.predict(model, points, square)
             if mixed.any():
-                sub = {k: np.asarray(a)[mixed] for k, a in points.items()}
-                zero = np.zeros(int(mixed.sum()))
-                at = lambda h, b: model.predict({**sub, "heel": h, "leeway": b},  # noqa: E731
-                                                square_axes=square)
+                at = [distinct.predict(model, p, square) for p in lines]
                 out = out.copy()
-                out[mixed] = (at(sub["heel"], zero) + at(zero, sub["leeway"])
-                              - at(zero, zero))
+                out[mixed] = at[0] + at[1] - at[2]
             return out
 
-        values = {c: predict(r) * carry if r in fitted.models else None
+        # the drag in newtons is not read where the drag coefficient gives it
+        values = {c: predict(r) * carry if r in fitted.models
+                  and not (c == "drag_N" and "ct_ship" in fitted.models) else None
                   for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
         if "ct_ship" in fitted.models:
-            area = no_rudder["wetted_area_m2"].to_numpy()
+            if no_rudder is not None:
+                area = no_rudder["wetted_area_m2"].to_numpy()
+            else:
+                heels, back = np.unique(pts["heel_deg"], return_inverse=True)
+                area = delft.wetted_area_m2(heels, displacement_kg, sea)[back.ravel()]
             model = fitted.models["ct_ship"]
             source = fitted.friction
             ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea) \
@@ -460,6 +473,42 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         "trim": trim_ref, "displacement": float(displacement_kg)}
     table.box["mismatch"] = problems
     return table
+
+
+class _Distinct:
+    """A fitted model's prediction at points that repeat, each distinct point evaluated once.
+
+    The inputs are clamped to the model's levels first, as :meth:`EffectsFit.predict` clamps
+    them: the hull table's grids reach beyond the tested box (speed to Fn 1, heel to 35 deg,
+    leeway to 12 deg, trim 3 deg past the tested), so that most of their points clamp onto a
+    few. The prediction of a point does not depend on the other points it is evaluated with,
+    so the values are the same to the bit. The distinct points of a set of points are found
+    once for all the models with the same factors and levels.
+    """
+
+    def __init__(self):
+        self._found = {}
+
+    def _points(self, model, points):
+        key = (id(points), tuple((f.name, f.column, tuple(f.levels)) for f in model.factors))
+        if key not in self._found:
+            x = model._matrix(points)
+            code = np.zeros(x.shape[0], np.int64)
+            clamped = np.empty_like(x)
+            for i, f in enumerate(model.factors):
+                lv = np.asarray(f.levels, dtype=float)
+                clamped[:, i] = np.clip(x[:, i], lv[0], lv[-1])
+                values, index = np.unique(clamped[:, i], return_inverse=True)
+                code = code * len(values) + index.ravel()
+            _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+            # the points dict is held so that its id is not reused while it is a key
+            self._found[key] = (clamped[first], inverse.ravel(), points)
+        return self._found[key]
+
+    def predict(self, model, points, square_axes=()) -> np.ndarray:
+        """``model.predict(points, square_axes=square_axes)``, each distinct point once."""
+        rows, inverse, _ = self._points(model, points)
+        return model.predict(rows, square_axes=square_axes)[inverse]
 
 
 def curve_pchip(curve):
