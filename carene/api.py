@@ -356,7 +356,9 @@ def upwind_start(boat, hull=None, tws_kn: float = 5.0, table=None):
     if boat.inertia is None:
         raise ValueError(NO_INERTIA)
     table = hull_table(boat, hull) if table is None else table
-    return table, upwind_target(VPP(boat, table), tws_kn)
+    # The simulator sails main and jib: the target is theirs, and the scan's last angle (60
+    # deg) does not build the spinnaker's NLP (0.05-0.08 s) for a set the race never hoists.
+    return table, upwind_target(VPP(boat, table, spinnaker=False), tws_kn)
 
 
 def report_inputs(folder) -> list[Path]:

@@ -136,15 +136,34 @@ class Simulator:
         P = ca.SX.sym("p", N_TRIM * n + 2)          # + wind speed and direction
         tws, twd = P[-2], P[-1]
         free_air = ca.vertcat(-tws * ca.cos(twd), -tws * ca.sin(twd))
-        parts = [self._boat_parts(i, X, U, P, ca) for i in range(n)]
+        # Each kind of boat (its boat, table, models and righting arm) is built once, as
+        # functions of its own states, law and trim and of the air it sails in, then called
+        # for each boat of that kind: two identical boats cost one construction (the same
+        # expressions, node for node, as building each boat's anew).
+        self._kinds = {}
+        kinds = [self._kind(b, ca) for b in self.boats]
+
+        def own(i, states):
+            return (states[N_STATES * i:N_STATES * (i + 1)],
+                    ca.vertcat(U[N_LAW * i:N_LAW * (i + 1)], P[N_TRIM * i:N_TRIM * (i + 1)]))
+
         # The interaction reads the boats' states through a second symbol: the right-hand
         # side is rhs(x, x), and the integrator's Newton matrix may leave the coupling out.
         XS = ca.SX.sym("x_seen", N_STATES * n)
         airs = [free_air for _ in range(n)]
         if self.interaction is not None:
-            seen = [self._boat_parts(i, XS, U, P, ca) for i in range(n)]
+            seen = [own(i, XS) for i in range(n)]
             # First pass in the free wind: every boat's sail lift, for the others' disturbance.
-            first = [self._sails_only(seen[i], free_air, ca) for i in range(n)]
+            first = []
+            for i in range(n):
+                k = kinds[i]
+                if k["sails"] is None:
+                    first.append({"flow": (0.0, 0.0), "lift": 0.0, "drag": 0.0, "h_eff": 0.0,
+                                  "ce_z": 0.0, "ce_xy": k["ce_xy"](seen[i][0])})
+                    continue
+                o = k["sails"](*seen[i], free_air)
+                first.append({"flow": (o[0], o[1]), "lift": o[2], "drag": o[3], "h_eff": o[4],
+                              "ce_z": k["ce_z"], "ce_xy": (o[5], o[6])})
             airs = []
             for i in range(n):
                 ax, ay = free_air[0], free_air[1]
@@ -152,21 +171,21 @@ class Simulator:
                     if j == i:
                         continue
                     dx, dy = self.interaction.disturbance(
-                        seen[i]["ce_xy"], seen[j]["ce_xy"], first[j]["flow"], first[j]["lift"],
+                        first[i]["ce_xy"], first[j]["ce_xy"], first[j]["flow"], first[j]["lift"],
                         first[j]["drag"], self.boats[j].boat.sails.mast_height_m, ca,
                         effective_height_m=first[j]["h_eff"], at_height_m=first[i]["ce_z"])
                     ax, ay = ax + dx, ay + dy
                 airs.append(ca.vertcat(ax, ay))
         rhs, outs = [], []
         for i in range(n):
-            f, o = self._boat_rhs(parts[i], airs[i], ca)
+            f, o = kinds[i]["rhs"](*own(i, X), airs[i])
             rhs.append(f)
             outs.append(o)
         ode_split = ca.vertcat(*rhs)
         ode = ca.substitute(ode_split, XS, X)
         self._rhs = ca.Function("rhs", [X, U, P], [ode])
-        self._out_names = list(outs[0].keys())
-        out = ca.substitute(ca.vertcat(*[ca.vertcat(*o.values()) for o in outs]), XS, X)
+        self._out_names = kinds[0]["out_names"]
+        out = ca.substitute(ca.vertcat(*outs), XS, X)
         self._outputs = ca.Function("outputs", [X, U, P], [out])
         self._dae_exact = {"x": X, "u": U, "p": P, "ode": ode}
         self._dae = self._dae_exact
@@ -187,10 +206,32 @@ class Simulator:
         self._n = n
 
     # ------------------------------------------------------------------ building blocks
-    def _boat_parts(self, i, X, U, P, ca):
-        setup = self.boats[i]
-        x = X[N_STATES * i:N_STATES * (i + 1)]
-        p = ca.vertcat(U[N_LAW * i:N_LAW * (i + 1)], P[N_TRIM * i:N_TRIM * (i + 1)])
+    def _kind(self, setup, ca):
+        """The functions of a kind of boat (see ``__init__``), built at its first boat:
+        ``rhs(x, p, air) -> (state rates, outputs)``; with sails, ``sails(x, p, air) ->
+        (flow x, y, lift, drag, effective height, centre of effort x, y)`` in the free wind
+        (the interaction's first pass); ``ce_xy(x)``; ``ce_z``; ``out_names``."""
+        key = (id(setup.boat), id(setup.table), id(setup.models), setup.gz)
+        if key in self._kinds:
+            return self._kinds[key]
+        x = ca.SX.sym("x", N_STATES)
+        p = ca.SX.sym("p", N_LAW + N_TRIM)
+        air = ca.SX.sym("air", 2)
+        part = self._boat_parts(setup, x, p, ca)
+        f, o = self._boat_rhs(part, air, ca)
+        kind = {"rhs": ca.Function("boat_rhs", [x, p, air], [f, ca.vertcat(*o.values())]),
+                "out_names": list(o.keys()), "sails": None,
+                "ce_xy": ca.Function("ce_xy", [x], [ca.vertcat(*part["ce_xy"])]), "ce_z": 0.0}
+        if self.interaction is not None and part["models"].get("sails") is not None:
+            first = self._sails_only(part, air, ca)
+            kind["sails"] = ca.Function("sails_free", [x, p, air], [ca.vertcat(
+                first["flow"][0], first["flow"][1], first["lift"], first["drag"],
+                first["h_eff"], *part["ce_xy"])])
+            kind["ce_z"] = first["ce_z"]
+        self._kinds[key] = kind
+        return kind
+
+    def _boat_parts(self, setup, x, p, ca):
         phi, theta, psi = x[3], x[4], x[5]
         nu, omega = x[6:9], x[9:12]
         r_hb = ca.mtimes(rot_y(theta, ca), rot_x(phi, ca))

@@ -1,0 +1,67 @@
+"""The race's set-up made cheaper (issue 20): a kind of boat built once for all its boats, the
+upwind target without the spinnaker's NLP. The answers are the same as before: the tracks
+to the bit, the target to the bit."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def boat():
+    from carene.sim.boat import read_boat
+
+    return read_boat(ROOT / "data" / "boat.toml")
+
+
+@pytest.fixture(scope="module")
+def table(boat):
+    from carene.api import hull_table
+
+    return hull_table(boat)
+
+
+def test_the_upwind_target_is_the_same_without_the_spinnaker(boat, table):
+    """The scan to 60 degrees no longer builds the spinnaker's VPP (the simulator sails main
+    and jib): the target is the full VPP's, every figure to the bit."""
+    from carene.api import upwind_start
+    from carene.sim.race import upwind_target
+    from carene.sim.vpp import VPP
+
+    for tws in (5.0, 12.0):
+        full = VPP(boat, table)
+        want = upwind_target(full, tws)
+        _, got = upwind_start(boat, tws_kn=tws, table=table)
+        assert full._kite is not None          # the full VPP did build its spinnaker
+        assert set(got) == set(want)
+        for k, v in want.items():
+            assert got[k] == v or (v != v and got[k] != got[k]), k
+
+
+@pytest.mark.parametrize("interaction", ["lifting line", None])
+def test_the_race_tracks_are_those_of_boats_built_each_on_its_own(boat, table, interaction):
+    """The paper's race with each boat's kind built separately (a second, equal table
+    object: the construction as it was, boat by boat) gives the same tracks, to the bit, as
+    the race's two boats built once."""
+    from dataclasses import replace
+
+    from carene.sim.interaction import Interaction
+    from carene.sim.race import race_simulator, upwind_target
+    from carene.sim.simulator import Simulator
+    from carene.sim.vpp import VPP, HullTable
+
+    inter = Interaction() if interaction else None
+    target = upwind_target(VPP(boat, table, spinnaker=False), 5.0)
+    shared = race_simulator(boat, table, target, duration_s=60.0, tacks_s=(30.0,),
+                            interaction=inter)
+    twin = HullTable(table.function, table.box, table.parts)
+    apart = Simulator([shared.boats[0], replace(shared.boats[1], table=twin)], shared.wind,
+                      shared.interaction, dt_s=shared.dt)
+    assert len(shared._kinds) == 1 and len(apart._kinds) == 2
+    a, b = shared.run(60.0), apart.run(60.0)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.tracks.select_dtypes("number").to_numpy(),
+                                  b.tracks.select_dtypes("number").to_numpy())
