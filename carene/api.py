@@ -264,6 +264,41 @@ def hull_table(boat, hull=None, mismatch: str = "refuse"):
     return tabulate_fitted(hull, delft, boat.mass.displacement_kg, mismatch=mismatch)
 
 
+def cached_hull_table(boat, hull_path=None, accept_edited: bool = False,
+                      mismatch: str = "refuse"):
+    """:func:`hull_table` of the boat on the hull file ``hull_path`` (ship scale; None: the
+    boat's Delft hull), from the cache of hull tables where this file, boat and code were
+    tabulated before (:mod:`carene.hull_cache`, the same table to the bit), else tabulated
+    and stored. A fault of the hull file, or a hull not tested for the boat, is an
+    :class:`~carene.inputs.InputError` naming the file, as without the cache."""
+    from carene import hull_cache
+    from carene.inputs import InputError
+    from carene.sim.boat import delft_hull
+
+    data = None
+    if hull_path is not None:
+        try:
+            data = Path(hull_path).read_bytes()
+        except OSError:
+            data = None         # load_hull says what is wrong with it
+    # what the table is made of besides the file: hull_table's arguments (the checks an
+    # entry passed are the same for the same bytes, but a file accepted as edited is not
+    # accepted so without --accept-edited: the flag is part of the key)
+    arguments = ("hull_table", delft_hull(boat), float(boat.mass.displacement_kg), mismatch,
+                 hull_path is not None and accept_edited)
+
+    def tabulate():
+        hull = None if hull_path is None else load_hull(hull_path, accept_edited, "ship")
+        try:
+            return hull_table(boat, hull, mismatch)
+        except ValueError as e:
+            raise InputError(str(e), str(hull_path)) from None
+
+    if hull_path is not None and data is None:
+        return tabulate()
+    return hull_cache.cached_table(data, arguments, tabulate)[0]
+
+
 def sail(boat, hull=None, tws_kn=None, twa_deg=None):
     """The VPP's polar of a boat on a fitted hull (or its Delft hull), with its best VMG
     solved for (beat and run angles as unknowns, as ``carene vpp`` prints them). Returns a
@@ -303,11 +338,7 @@ def start_upwind(boat_path, hull_path=None, tws_kn: float = 5.0, accept_edited: 
     boat = read_boat(boat_path)
     if boat.inertia is None:
         raise InputError(NO_INERTIA, str(boat_path))
-    hull = None if hull_path is None else load_hull(hull_path, accept_edited, "ship")
-    try:
-        table = hull_table(boat, hull)
-    except ValueError as e:
-        raise InputError(str(e), str(hull_path)) from None
+    table = cached_hull_table(boat, hull_path, accept_edited)
     if on_target is not None:
         on_target()
     try:

@@ -45,7 +45,7 @@ Jacobian calls the table's own derivative once a step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -90,6 +90,10 @@ class HullTable:
     function: object
     box: dict
     parts: tuple = ()
+    #: the name its CasADi functions were built under, and its splines' knots and
+    #: coefficients by part (:func:`table_from_splines`: what a cache stores)
+    name: str = "hull"
+    splines: dict = field(default=None, repr=False, compare=False)
 
     def __call__(self, x):
         """Evaluate, numbers or expressions; in an SX graph the splines stay call nodes."""
@@ -176,7 +180,11 @@ def _spline(name: str, values: dict, axes, shape):
     columns. Built from their coefficients, their derivatives cost CasADi a fraction of a
     second, where a fitted interpolant's Jacobian takes seconds a column.
     """
-    import casadi as ca
+    return _bspline(name, *_spline_coefficients(values, axes, shape))
+
+
+def _spline_coefficients(values: dict, axes, shape):
+    """The knots (a list per axis) and the flat coefficients of :func:`_spline`'s splines."""
     from carene.sim.splines import make_interp_spline
     from threadpoolctl import threadpool_limits
 
@@ -193,7 +201,16 @@ def _spline(name: str, values: dict, axes, shape):
             coef = np.moveaxis(spline.c, 0, ax)
             knots.append(spline.t.tolist())
     flat = np.moveaxis(coef, -1, 0).ravel(order="F")      # outputs fastest, then axis 0, ...
-    return ca.Function.bspline(name, knots, flat.tolist(), [3] * len(axes), len(_HULL_COLUMNS))
+    return knots, flat
+
+
+def _bspline(name: str, knots, flat):
+    """The CasADi B-spline function of cubic splines of the hull columns (knots per axis,
+    flat coefficients: :func:`_spline_coefficients`)."""
+    import casadi as ca
+
+    return ca.Function.bspline(name, [list(k) for k in knots], np.asarray(flat, float).tolist(),
+                               [3] * len(knots), len(_HULL_COLUMNS))
 
 
 def _hull_table(name: str, values: dict, axes, shape, tested=None, trim=None,
@@ -202,24 +219,33 @@ def _hull_table(name: str, values: dict, axes, shape, tested=None, trim=None,
     at the reference trim ``trim_ref``) and, with ``trim = (increments, trim axes, shape)``,
     those of the trim increments over speed, heel, leeway and trim, summed in one function
     (see :class:`HullTable`)."""
-    import casadi as ca
-
-    main = _spline(f"{name}_table", values, axes, shape)
+    splines = {"main": _spline_coefficients(values, axes, shape)}
     box = {k: (a[0], a[-1]) for k, a in zip(_AXES, axes)}
-    part = None
     if trim is not None:
         increments, trim_axes, trim_shape = trim
-        part = _spline(f"{name}_trim_table", increments, trim_axes, trim_shape)
+        splines["trim"] = _spline_coefficients(increments, trim_axes, trim_shape)
         box["trim_deg"] = (trim_axes[3][0], trim_axes[3][-1])
     else:
         box["trim_deg"] = (trim_ref - 5.0, trim_ref + 5.0)
     box["trim_ref_deg"] = float(trim_ref)
     box["trim_solved"] = trim is not None
-    x = ca.MX.sym("x", 5)
-    out = main(x[:4]) + (part(_trim_inputs(x)) if part is not None else 0)
     if tested is not None:
         box["tested"] = tested
-    return HullTable(ca.Function(f"{name}_hull", [x], [out]), box, (main, part))
+    return table_from_splines(name, splines, box)
+
+
+def table_from_splines(name: str, splines: dict, box: dict) -> HullTable:
+    """A :class:`HullTable` from its splines' knots and coefficients (``splines["main"]``,
+    and ``splines["trim"]`` for a table over trim) and its box: what
+    :attr:`HullTable.splines` keeps, so that a table can be stored and built again, the
+    same function to the bit."""
+    import casadi as ca
+
+    main = _bspline(f"{name}_table", *splines["main"])
+    part = _bspline(f"{name}_trim_table", *splines["trim"]) if "trim" in splines else None
+    x = ca.MX.sym("x", 5)
+    out = main(x[:4]) + (part(_trim_inputs(x)) if part is not None else 0)
+    return HullTable(ca.Function(f"{name}_hull", [x], [out]), box, (main, part), name, splines)
 
 
 def _trim_grid(axes, trims):

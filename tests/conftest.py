@@ -7,6 +7,15 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+# The cache of hull tables (carene.hull_cache) in a folder of the session's own: the tests
+# never read or write the user's cache.
+import atexit  # noqa: E402
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+
+os.environ["CARENE_CACHE_DIR"] = tempfile.mkdtemp(prefix="carene-test-cache-")
+atexit.register(shutil.rmtree, os.environ["CARENE_CACHE_DIR"], True)
+
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402

@@ -51,14 +51,15 @@ def _table_values(monkeypatch, hull, delft, displacement_kg, plain: bool):
     import carene.sim.vpp as vpp
 
     seen = {}
-    spline = vpp._spline
+    spline = vpp._spline_coefficients
 
-    def spy(name, values, axes, shape):
+    def spy(values, axes, shape):
+        name = ("fitted_table", "fitted_trim_table")[len(seen) // len(vpp._HULL_COLUMNS)]
         seen.update({(name, c): np.array(values[c], float) for c in vpp._HULL_COLUMNS})
-        return spline(name, values, axes, shape)
+        return spline(values, axes, shape)
 
     with monkeypatch.context() as m:
-        m.setattr(vpp, "_spline", spy)
+        m.setattr(vpp, "_spline_coefficients", spy)
         if plain:
             m.setattr(vpp._Distinct, "predict",
                       lambda self, model, points, square_axes=(): model.predict(
