@@ -40,6 +40,19 @@ N_STATES = len(STATE_NAMES)
 N_LAW = 8              # the controllers' law, per boat (inputs on the output grid)
 N_TRIM = 3             # reef, flat, crew hike, per boat (parameters)
 
+class _TableProbe:
+    """A hull table's stand-in while a boat's scalar graph is built: each call returns a new
+    symbol for the table's forces and keeps it with the inputs it was called on."""
+
+    def __init__(self, table, ca):
+        self.box, self.calls, self._ca = table.box, [], ca
+
+    def __call__(self, x):
+        h = self._ca.SX.sym("h", 5)
+        self.calls.append((h, x))
+        return h
+
+
 @dataclass(frozen=True)
 class Wind:
     """Steady, uniform true wind: speed (m/s) and the direction it blows from (degrees,
@@ -176,23 +189,44 @@ class Simulator:
                         effective_height_m=first[j]["h_eff"], at_height_m=first[i]["ce_z"])
                     ax, ay = ax + dx, ay + dy
                 airs.append(ca.vertcat(ax, ay))
-        rhs, outs = [], []
+        # The hull tables' forces enter the scalar graph as inputs (H), their inputs come out
+        # of it (hull_in), and the tables are called between the two in an MX graph: the
+        # Jacobian then evaluates each table's given Jacobian once (the B-splines'
+        # derivatives, :func:`carene.sim.vpp._with_jacobian`), where B-spline calls inside
+        # the scalar graph were differentiated direction by direction (and CasADi derived
+        # the splines' derivatives again, 0.1 s a table). The right-hand side's values are
+        # the same to the bit.
+        sizes = [k["n_hull"] for k in kinds]
+        H = ca.SX.sym("h", sum(sizes))
+        starts = np.cumsum([0] + sizes)
+        rhs, outs, hull_in = [], [], []
         for i in range(n):
-            f, o = kinds[i]["rhs"](*own(i, X), airs[i])
+            x_i, p_i = own(i, X)
+            f, o = kinds[i]["rhs"](x_i, p_i, airs[i], H[starts[i]:starts[i + 1]])
             rhs.append(f)
             outs.append(o)
+            hull_in.append(kinds[i]["hull_in"](x_i, p_i))
         ode_split = ca.vertcat(*rhs)
-        ode = ca.substitute(ode_split, XS, X)
-        self._rhs = ca.Function("rhs", [X, U, P], [ode])
+        split = ca.Function("rhs_split", [X, XS, U, P, H], [ode_split])
+        inputs = ca.Function("hull_in", [X, U, P], [ca.vertcat(*hull_in)])
+        xm, um, pm = (ca.MX.sym(k, v.shape[0]) for k, v in (("x", X), ("u", U), ("p", P)))
+        h_in = inputs(xm, um, pm)
+        hm = ca.vertcat(*[kinds[i]["table"](h_in[starts[i]:starts[i + 1]])
+                          for i in range(n) if sizes[i]])
+        ode = split(xm, xm, um, pm, hm)
+        self._rhs = ca.Function("rhs", [xm, um, pm], [ode])
         self._out_names = kinds[0]["out_names"]
         out = ca.substitute(ca.vertcat(*outs), XS, X)
-        self._outputs = ca.Function("outputs", [X, U, P], [out])
-        self._dae_exact = {"x": X, "u": U, "p": P, "ode": ode}
+        if ca.depends_on(out, H):
+            out = ca.Function("outputs_h", [X, U, P, H], [out])(xm, um, pm, hm)
+            self._outputs = ca.Function("outputs", [xm, um, pm], [out])
+        else:
+            self._outputs = ca.Function("outputs", [X, U, P], [out])
+        self._dae_exact = {"x": xm, "u": um, "p": pm, "ode": ode}
         self._dae = self._dae_exact
         if self.interaction is not None and not exact_newton:
-            split = ca.Function("rhs_split", [X, XS, U, P], [ode_split])
-            xm, um, pm = (ca.MX.sym(k, v.shape[0]) for k, v in (("x", X), ("u", U), ("p", P)))
-            self._dae = {"x": xm, "u": um, "p": pm, "ode": split(xm, ca.stop_diff(xm, 1), um, pm)}
+            self._dae = {"x": xm, "u": um, "p": pm,
+                         "ode": split(xm, ca.stop_diff(xm, 1), um, pm, hm)}
         self._opts = {"abstol": tol if abstol is None else abstol, "reltol": tol,
                       "max_num_steps": 20000,
                       "disable_internal_warnings": True, "show_eval_warnings": False}
@@ -217,9 +251,21 @@ class Simulator:
         x = ca.SX.sym("x", N_STATES)
         p = ca.SX.sym("p", N_LAW + N_TRIM)
         air = ca.SX.sym("air", 2)
-        part = self._boat_parts(setup, x, p, ca)
+        # the default models' hull table read through a probe: its forces an input h
+        probe = _TableProbe(setup.table, ca) if setup.models is None \
+            and hasattr(setup.table, "function") else None
+        part = self._boat_parts(setup, x, p, ca, probe)
         f, o = self._boat_rhs(part, air, ca)
-        kind = {"rhs": ca.Function("boat_rhs", [x, p, air], [f, ca.vertcat(*o.values())]),
+        if probe is not None and len(probe.calls) == 1:
+            h, h_in = probe.calls[0]
+        else:
+            if probe is not None and probe.calls:      # read twice: the tables in the graph
+                part = self._boat_parts(setup, x, p, ca)
+                f, o = self._boat_rhs(part, air, ca)
+            h, h_in = ca.SX(0, 1), ca.SX(0, 1)
+        kind = {"rhs": ca.Function("boat_rhs", [x, p, air, h], [f, ca.vertcat(*o.values())]),
+                "hull_in": ca.Function("hull_in", [x, p], [h_in]), "n_hull": h.shape[0],
+                "table": setup.table.function if h.shape[0] else None,
                 "out_names": list(o.keys()), "sails": None,
                 "ce_xy": ca.Function("ce_xy", [x], [ca.vertcat(*part["ce_xy"])]), "ce_z": 0.0}
         if self.interaction is not None and part["models"].get("sails") is not None:
@@ -231,14 +277,14 @@ class Simulator:
         self._kinds[key] = kind
         return kind
 
-    def _boat_parts(self, setup, x, p, ca):
+    def _boat_parts(self, setup, x, p, ca, table=None):
         phi, theta, psi = x[3], x[4], x[5]
         nu, omega = x[6:9], x[9:12]
         r_hb = ca.mtimes(rot_y(theta, ca), rot_x(phi, ca))
         motion = Motion(nu, omega, phi, theta, psi, x[2], r_hb, ca)
         mass = rigid_body_mass(setup.boat)
         models = setup.models if setup.models is not None else default_models(
-            setup.boat, setup.table, mass, setup.gz)
+            setup.boat, setup.table if table is None else table, mass, setup.gz)
         sails = models.get("sails")
         ce = sails.centre_of_effort() if sails is not None else (0.0, 0.0, 0.0)
         # centre of effort in the earth plane

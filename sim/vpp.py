@@ -244,8 +244,43 @@ def table_from_splines(name: str, splines: dict, box: dict) -> HullTable:
     main = _bspline(f"{name}_table", *splines["main"])
     part = _bspline(f"{name}_trim_table", *splines["trim"]) if "trim" in splines else None
     x = ca.MX.sym("x", 5)
-    out = main(x[:4]) + (part(_trim_inputs(x)) if part is not None else 0)
+    out = _with_jacobian(main, *splines["main"])(x[:4])
+    if part is not None:
+        out = out + _with_jacobian(part, *splines["trim"])(_trim_inputs(x))
     return HullTable(ca.Function(f"{name}_hull", [x], [out]), box, (main, part), name, splines)
+
+
+def _with_jacobian(spline, knots, flat):
+    """``spline`` (a CasADi B-spline of the hull columns) as an MX function whose Jacobian
+    is given: its derivative along each axis, the B-spline of one degree less there on the
+    inner knots, with coefficients ``(c[j+1] - c[j]) * (3 / (t[j+4] - t[j+1]))`` (the
+    arithmetic of CasADi's own derivative, so the Jacobian is the same to the bit). CasADi
+    derives it itself from the coefficients in 0.1 s a table, where numpy takes 0.01 s and
+    the functions' construction 0.03 s; the MX graphs of the VPP and the simulator ask for
+    the Jacobian (``jac_penalty`` 0: the Jacobian, never directional derivatives)."""
+    import casadi as ca
+
+    knots = [np.asarray(k, float) for k in knots]
+    n = [len(k) - 4 for k in knots]
+    m = len(_HULL_COLUMNS)
+    coef = np.moveaxis(np.asarray(flat, float).reshape([m] + n, order="F"), 0, -1)
+    derivatives = []
+    for i, t in enumerate(knots):
+        shape = [1] * (len(n) + 1)
+        shape[i] = n[i] - 1
+        scale = (3.0 / (t[4:n[i] + 3] - t[1:n[i]])).reshape(shape)
+        d = np.diff(coef, axis=i) * scale
+        d_knots = [k.tolist() for k in knots]
+        d_knots[i] = t[1:-1].tolist()
+        degrees = [3] * len(n)
+        degrees[i] = 2
+        derivatives.append(ca.Function.bspline(
+            f"{spline.name()}_d{i}", d_knots, np.moveaxis(d, -1, 0).ravel(order="F").tolist(),
+            degrees, m))
+    x, out = ca.MX.sym("x", len(n)), ca.MX.sym("out", m)
+    name = f"{spline.name()}_given"
+    jac = ca.Function(f"jac_{name}", [x, out], [ca.horzcat(*[d(x) for d in derivatives])])
+    return ca.Function(name, [x], [spline(x)], {"custom_jacobian": jac, "jac_penalty": 0})
 
 
 def _trim_grid(axes, trims):

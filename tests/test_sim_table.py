@@ -114,3 +114,26 @@ def test_the_table_holds_the_fit_at_single_grid_points(monkeypatch, boat, hulls)
         assert side[k] == pytest.approx(want, rel=1e-12, abs=1e-9), (v, h, b)
         checked += 1
     assert checked > 30 and mixed > 5
+
+
+@pytest.mark.parametrize("which", ["v2", "delft"])
+def test_the_tables_given_jacobian_is_casadis_own_to_the_bit(boat, hulls, which):
+    """The table's Jacobian, given from the B-splines' derivatives built in numpy, equals
+    CasADi's derivative of the same B-splines at random points of the box, to the bit."""
+    import casadi as ca
+
+    from carene.api import hull_table
+
+    table = hull_table(boat, hulls["v2"] if which == "v2" else None)
+    keys = ("speed_mps", "heel_deg", "leeway_deg", "rudder_deg", "trim_deg")
+    rng = np.random.default_rng(11)
+    pts = rng.uniform([table.box[k][0] for k in keys], [table.box[k][1] for k in keys],
+                      (2000, 5)).T
+    x = ca.MX.sym("x", 5)
+    main, trim = table.parts
+    plain = main(x[:4]) + trim(ca.vertcat(x[0], x[1], x[2], x[4]))
+    given = ca.Function("given", [x], [ca.jacobian(table.function(x), x)]).map(2000)
+    derived = ca.Function("derived", [x], [ca.jacobian(plain, x)]).map(2000)
+    np.testing.assert_array_equal(np.array(given(pts)), np.array(derived(pts)))
+    values = ca.Function("plain", [x], [plain]).map(2000)
+    np.testing.assert_array_equal(np.array(table.function.map(2000)(pts)), np.array(values(pts)))
