@@ -21,6 +21,7 @@ Nothing here reads or writes files.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +40,12 @@ STATE_NAMES = ("x0_m", "y0_m", "z_m", "phi", "theta", "psi", "u", "v", "w", "p",
 N_STATES = len(STATE_NAMES)
 N_LAW = 8              # the controllers' law, per boat (inputs on the output grid)
 N_TRIM = 3             # reef, flat, crew hike, per boat (parameters)
+
+#: Kinds of boats built (see ``Simulator._kind``), by the ids of their boat, table and
+#: models (held, so that the ids stay theirs) and righting arm: the last few are kept.
+_KINDS: OrderedDict = OrderedDict()
+_KINDS_KEPT = 4
+
 
 class _TableProbe:
     """A hull table's stand-in while a boat's scalar graph is built: each call returns a new
@@ -246,8 +253,34 @@ class Simulator:
         (flow x, y, lift, drag, effective height, centre of effort x, y)`` in the free wind
         (the interaction's first pass); ``ce_xy(x)``; ``ce_z``; ``out_names``."""
         key = (id(setup.boat), id(setup.table), id(setup.models), setup.gz)
-        if key in self._kinds:
-            return self._kinds[key]
+        if key not in self._kinds:
+            # built by an earlier simulator of the same (frozen) boat and table on the
+            # default models (the helm's check, then the race): the functions depend on
+            # nothing else. Models of one's own (a mutable dict) are built each time.
+            refs = (setup.boat, setup.table)
+            held = _KINDS.get(key) if setup.models is None else None
+            if held is not None and all(a is b for a, b in zip(held[0], refs)):
+                _KINDS.move_to_end(key)
+                kind = held[1]
+            else:
+                kind = self._build_kind(setup, ca)
+                if setup.models is None:
+                    _KINDS[key] = (refs, kind)
+                    while len(_KINDS) > _KINDS_KEPT:
+                        _KINDS.popitem(last=False)
+            self._kinds[key] = kind
+        kind = self._kinds[key]
+        if self.interaction is not None and kind["sails"] is None \
+                and kind["part"]["models"].get("sails") is not None:
+            part, (x, p, air) = kind["part"], kind["symbols"]
+            first = self._sails_only(part, air, ca)
+            kind["sails"] = ca.Function("sails_free", [x, p, air], [ca.vertcat(
+                first["flow"][0], first["flow"][1], first["lift"], first["drag"],
+                first["h_eff"], *part["ce_xy"])])
+            kind["ce_z"] = first["ce_z"]
+        return kind
+
+    def _build_kind(self, setup, ca):
         x = ca.SX.sym("x", N_STATES)
         p = ca.SX.sym("p", N_LAW + N_TRIM)
         air = ca.SX.sym("air", 2)
@@ -267,14 +300,9 @@ class Simulator:
                 "hull_in": ca.Function("hull_in", [x, p], [h_in]), "n_hull": h.shape[0],
                 "table": setup.table.function if h.shape[0] else None,
                 "out_names": list(o.keys()), "sails": None,
-                "ce_xy": ca.Function("ce_xy", [x], [ca.vertcat(*part["ce_xy"])]), "ce_z": 0.0}
-        if self.interaction is not None and part["models"].get("sails") is not None:
-            first = self._sails_only(part, air, ca)
-            kind["sails"] = ca.Function("sails_free", [x, p, air], [ca.vertcat(
-                first["flow"][0], first["flow"][1], first["lift"], first["drag"],
-                first["h_eff"], *part["ce_xy"])])
-            kind["ce_z"] = first["ce_z"]
-        self._kinds[key] = kind
+                "ce_xy": ca.Function("ce_xy", [x], [ca.vertcat(*part["ce_xy"])]), "ce_z": 0.0,
+                # what the interaction's first pass is built from, when a simulator asks
+                "part": part, "symbols": (x, p, air)}
         return kind
 
     def _boat_parts(self, setup, x, p, ca, table=None):

@@ -65,3 +65,22 @@ def test_the_race_tracks_are_those_of_boats_built_each_on_its_own(boat, table, i
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a.tracks.select_dtypes("number").to_numpy(),
                                   b.tracks.select_dtypes("number").to_numpy())
+
+
+def test_the_helms_check_and_the_race_share_the_boats_construction(boat, table):
+    """A kind of boat built for the helm's check serves the race's simulator after it (the
+    same functions), and a boat or table that is another object is built anew."""
+    from dataclasses import replace
+
+    from carene.sim.race import check_helm, race_simulator, upwind_target
+    from carene.sim.vpp import VPP
+
+    target = upwind_target(VPP(boat, table, spinnaker=False), 5.0)
+    check_helm(boat, table, target, 5.0, 2.0)
+    first = race_simulator(boat, table, target)
+    again = race_simulator(boat, table, target)
+    (a,), (b,) = first._kinds.values(), again._kinds.values()
+    assert a is b and a["sails"] is not None
+    other = race_simulator(replace(boat, name="another"), table, target)
+    (c,) = other._kinds.values()
+    assert c is not a
