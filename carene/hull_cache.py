@@ -4,7 +4,8 @@ its table from the stored splines instead of tabulating the hull again (0.2-0.3 
 An entry is keyed by the SHA-256 of what the table is made of: the hull file's bytes (none
 for the boat's own Delft hull), the table's arguments (the Delft hull's geometry and
 the displacement, the sea, the grids' settings, the mismatch rule) and carene's own source
-(:func:`carene.sim.rehearsal._code_digest`: a table tabulated by other code is not reused).
+(:func:`carene.sim.rehearsal._code_digest`'s: a table tabulated by other code is not
+reused).
 It holds the splines' knots and coefficients and the table's box (JSON, no pickle), so the
 table built from it is the same function, to the bit, as the one tabulated.
 
@@ -19,6 +20,7 @@ folder) costs the table's time, never the command.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -53,15 +55,30 @@ def table_key(hull_bytes: bytes | None, arguments) -> str:
     """The entry's name: SHA-256 of the hull file's bytes, ``repr(arguments)`` (what else
     the table depends on, reproducible: numbers, strings, frozen dataclasses) and carene's
     source digest."""
-    from carene.sim.rehearsal import _code_digest
-
     h = hashlib.sha256(FORMAT.encode())
-    for part in (hull_bytes or b"", repr(arguments).encode(), _code_digest().encode(),
+    for part in (hull_bytes or b"", repr(arguments).encode(), _source_digest().encode(),
                  _regressions_digest().encode()):
         h.update(hashlib.sha256(part).digest())
     return h.hexdigest()
 
 
+@functools.lru_cache(maxsize=None)
+def _source_digest() -> str:
+    """:func:`carene.sim.rehearsal._code_digest` (the same digest, ``tests/test_hull_cache.py``)
+    without importing the subpackages to find their folders (carene.doe's import is 0.03 s
+    the race does not otherwise pay)."""
+    from importlib.util import find_spec
+
+    h = hashlib.sha256()
+    for name in ("carene", "carene.doe", "carene.fits", "carene.sim"):
+        root = Path(find_spec(name).origin).resolve().parent
+        for f in sorted(root.glob("*.py")):
+            h.update(f"{name}/{f.name}".encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
 def _regressions_digest() -> str:
     """A digest of the tables of coefficients the Delft hull reads (package data, not
     source: :func:`carene.sim.rehearsal._code_digest` does not see them)."""

@@ -11,7 +11,10 @@ scheduled change of controller, is one integrator call.
 
 Integration is CasADi's CVODES (variable-order BDF with Newton iterations on each boat's
 exact Jacobian, the boats' weak coupling left out of the Newton matrix only: stiff roll and
-heave dynamics are stable at any output step), over the output grid in compiled code. A run
+heave dynamics are stable at any output step), over the output grid in compiled code. The
+right-hand side is a scalar graph with the hull tables called between its parts in an MX
+graph, so that a Jacobian evaluates each table's Jacobian once; a kind of boat is built once
+for all its boats (and kept for the next simulator of it). A run
 stops
 honestly: past ``capsize_heel_deg`` of heel, or if the integrator fails or a state stops being
 finite, the result ends at the last good sample and says when and why.
@@ -44,7 +47,7 @@ N_TRIM = 3             # reef, flat, crew hike, per boat (parameters)
 #: Kinds of boats built (see ``Simulator._kind``), by the ids of their boat, table and
 #: models (held, so that the ids stay theirs) and righting arm: the last few are kept.
 _KINDS: OrderedDict = OrderedDict()
-_KINDS_KEPT = 4
+_KINDS_KEPT = 2
 
 
 class _TableProbe:

@@ -86,7 +86,8 @@ def test_a_changed_hull_file_boat_or_code_misses(cache, boat, hull_file, monkeyp
     # one byte of the file, an argument, carene's own source: each another key
     assert hull_cache.cached_table(data + b" ", args, tabulate)[1] is False
     assert hull_cache.cached_table(data, args[:1] + (1.0,), tabulate)[1] is False
-    monkeypatch.setattr(rehearsal, "_code_digest", lambda: "other code")
+    assert hull_cache._source_digest() == rehearsal._code_digest()
+    monkeypatch.setattr(hull_cache, "_source_digest", lambda: "other code")
     assert hull_cache.cached_table(data, args, tabulate)[1] is False
     assert len(calls) == 3
     monkeypatch.undo()
