@@ -167,3 +167,20 @@ def test_old_entries_are_pruned(cache):
     left = sorted(p.name for p in cache.glob("hull-table-*.npz"))
     assert len(left) == hull_cache.MAX_ENTRIES and left[0] == f"hull-table-{3:064x}.npz"
     assert (cache / "other.txt").exists()
+
+
+def test_a_table_without_trim_is_stored_and_read_whole(cache):
+    """A table over speed, heel, leeway and rudder alone (a hull whose tank held the trim)."""
+    from carene import hull_cache
+    from carene.sim.vpp import _HULL_COLUMNS, _grid, _hull_table
+
+    axes, pts, shape = _grid(np.linspace(0.2, 4.0, 6), np.linspace(0.0, 30.0, 4),
+                             np.linspace(-6.0, 6.0, 5), np.linspace(-10.0, 10.0, 5))
+    values = {c: (k + 1) * pts["speed_mps"] ** 2 * (1 + 0.01 * pts["heel_deg"])
+              + pts["leeway_deg"] * pts["rudder_deg"] for k, c in enumerate(_HULL_COLUMNS)}
+    table = _hull_table("held", values, axes, shape, tested={"speed": (1.0, 3.0)}, trim_ref=1.5)
+    assert table.parts[1] is None
+    assert hull_cache.store_table("b" * 64, table)
+    again = hull_cache.load_table("b" * 64)
+    assert again.parts[1] is None and again.name == "held"
+    _same_table(again, table)
