@@ -84,3 +84,35 @@ def test_the_helms_check_and_the_race_share_the_boats_construction(boat, table):
     other = race_simulator(replace(boat, name="another"), table, target)
     (c,) = other._kinds.values()
     assert c is not a
+
+
+def test_the_tables_between_the_scalar_parts_give_the_same_right_hand_side(boat, table):
+    """The race's right-hand side with the hull tables called in the MX graph between the
+    boats' scalar parts equals, to the bit, the one with the tables inside the scalar graph
+    (the construction before: the models given, so the tables stay in it), at states along
+    a race; its Jacobian to rounding, and the integrations agree to the integrator's
+    tolerance."""
+    from dataclasses import replace
+
+    from carene.sim.forces import default_models
+    from carene.sim.race import race_simulator, upwind_target
+    from carene.sim.rigid_body import rigid_body_mass
+    from carene.sim.simulator import Simulator
+    from carene.sim.vpp import VPP
+
+    target = upwind_target(VPP(boat, table, spinnaker=False), 5.0)
+    new = race_simulator(boat, table, target, duration_s=60.0, tacks_s=(30.0,))
+    models = default_models(boat, table, rigid_body_mass(boat), None)
+    old = Simulator([replace(b, models=models) for b in new.boats], new.wind, new.interaction,
+                    dt_s=new.dt)
+    assert [k["n_hull"] for k in new._kinds.values()] == [5]
+    assert [k["n_hull"] for k in old._kinds.values()] == [0]
+    run = new.run(60.0)
+    for k in range(0, run.states.shape[1], 7):
+        for t in (0.0, 45.0):
+            np.testing.assert_array_equal(new.rhs(run.states[:, k], t), old.rhs(run.states[:, k], t))
+    # the Jacobian composed otherwise: the same to rounding
+    np.testing.assert_allclose(new.jacobian(run.states[:, 50]), old.jacobian(run.states[:, 50]),
+                               rtol=1e-12, atol=1e-15)
+    far = np.max(np.abs(old.run(60.0).states[[0, 1, 14, 15]] - run.states[[0, 1, 14, 15]]))
+    assert far < 1e-3                                  # metres
