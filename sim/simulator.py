@@ -11,7 +11,10 @@ scheduled change of controller, is one integrator call.
 
 Integration is CasADi's CVODES (variable-order BDF with Newton iterations on each boat's
 exact Jacobian, the boats' weak coupling left out of the Newton matrix only: stiff roll and
-heave dynamics are stable at any output step), over the output grid in compiled code. A run
+heave dynamics are stable at any output step), over the output grid in compiled code. The
+right-hand side is a scalar graph with the hull tables called between its parts in an MX
+graph, so that a Jacobian evaluates each table's Jacobian once; a kind of boat is built once
+for all its boats (and kept for the next simulator of it). A run
 stops
 honestly: past ``capsize_heel_deg`` of heel, or if the integrator fails or a state stops being
 finite, the result ends at the last good sample and says when and why.
@@ -21,6 +24,7 @@ Nothing here reads or writes files.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +43,25 @@ STATE_NAMES = ("x0_m", "y0_m", "z_m", "phi", "theta", "psi", "u", "v", "w", "p",
 N_STATES = len(STATE_NAMES)
 N_LAW = 8              # the controllers' law, per boat (inputs on the output grid)
 N_TRIM = 3             # reef, flat, crew hike, per boat (parameters)
+
+#: Kinds of boats built (see ``Simulator._kind``), by the ids of their boat, table and
+#: models (held, so that the ids stay theirs) and righting arm: the last few are kept.
+_KINDS: OrderedDict = OrderedDict()
+_KINDS_KEPT = 2
+
+
+class _TableProbe:
+    """A hull table's stand-in while a boat's scalar graph is built: each call returns a new
+    symbol for the table's forces and keeps it with the inputs it was called on."""
+
+    def __init__(self, table, ca):
+        self.box, self.calls, self._ca = table.box, [], ca
+
+    def __call__(self, x):
+        h = self._ca.SX.sym("h", 5)
+        self.calls.append((h, x))
+        return h
+
 
 @dataclass(frozen=True)
 class Wind:
@@ -136,15 +159,34 @@ class Simulator:
         P = ca.SX.sym("p", N_TRIM * n + 2)          # + wind speed and direction
         tws, twd = P[-2], P[-1]
         free_air = ca.vertcat(-tws * ca.cos(twd), -tws * ca.sin(twd))
-        parts = [self._boat_parts(i, X, U, P, ca) for i in range(n)]
+        # Each kind of boat (its boat, table, models and righting arm) is built once, as
+        # functions of its own states, law and trim and of the air it sails in, then called
+        # for each boat of that kind: two identical boats cost one construction (the same
+        # expressions, node for node, as building each boat's anew).
+        self._kinds = {}
+        kinds = [self._kind(b, ca) for b in self.boats]
+
+        def own(i, states):
+            return (states[N_STATES * i:N_STATES * (i + 1)],
+                    ca.vertcat(U[N_LAW * i:N_LAW * (i + 1)], P[N_TRIM * i:N_TRIM * (i + 1)]))
+
         # The interaction reads the boats' states through a second symbol: the right-hand
         # side is rhs(x, x), and the integrator's Newton matrix may leave the coupling out.
         XS = ca.SX.sym("x_seen", N_STATES * n)
         airs = [free_air for _ in range(n)]
         if self.interaction is not None:
-            seen = [self._boat_parts(i, XS, U, P, ca) for i in range(n)]
+            seen = [own(i, XS) for i in range(n)]
             # First pass in the free wind: every boat's sail lift, for the others' disturbance.
-            first = [self._sails_only(seen[i], free_air, ca) for i in range(n)]
+            first = []
+            for i in range(n):
+                k = kinds[i]
+                if k["sails"] is None:
+                    first.append({"flow": (0.0, 0.0), "lift": 0.0, "drag": 0.0, "h_eff": 0.0,
+                                  "ce_z": 0.0, "ce_xy": k["ce_xy"](seen[i][0])})
+                    continue
+                o = k["sails"](*seen[i], free_air)
+                first.append({"flow": (o[0], o[1]), "lift": o[2], "drag": o[3], "h_eff": o[4],
+                              "ce_z": k["ce_z"], "ce_xy": (o[5], o[6])})
             airs = []
             for i in range(n):
                 ax, ay = free_air[0], free_air[1]
@@ -152,28 +194,49 @@ class Simulator:
                     if j == i:
                         continue
                     dx, dy = self.interaction.disturbance(
-                        seen[i]["ce_xy"], seen[j]["ce_xy"], first[j]["flow"], first[j]["lift"],
+                        first[i]["ce_xy"], first[j]["ce_xy"], first[j]["flow"], first[j]["lift"],
                         first[j]["drag"], self.boats[j].boat.sails.mast_height_m, ca,
                         effective_height_m=first[j]["h_eff"], at_height_m=first[i]["ce_z"])
                     ax, ay = ax + dx, ay + dy
                 airs.append(ca.vertcat(ax, ay))
-        rhs, outs = [], []
+        # The hull tables' forces enter the scalar graph as inputs (H), their inputs come out
+        # of it (hull_in), and the tables are called between the two in an MX graph: the
+        # Jacobian then evaluates each table's given Jacobian once (the B-splines'
+        # derivatives, :func:`carene.sim.vpp._with_jacobian`), where B-spline calls inside
+        # the scalar graph were differentiated direction by direction (and CasADi derived
+        # the splines' derivatives again, 0.1 s a table). The right-hand side's values are
+        # the same to the bit.
+        sizes = [k["n_hull"] for k in kinds]
+        H = ca.SX.sym("h", sum(sizes))
+        starts = np.cumsum([0] + sizes)
+        rhs, outs, hull_in = [], [], []
         for i in range(n):
-            f, o = self._boat_rhs(parts[i], airs[i], ca)
+            x_i, p_i = own(i, X)
+            f, o = kinds[i]["rhs"](x_i, p_i, airs[i], H[starts[i]:starts[i + 1]])
             rhs.append(f)
             outs.append(o)
+            hull_in.append(kinds[i]["hull_in"](x_i, p_i))
         ode_split = ca.vertcat(*rhs)
-        ode = ca.substitute(ode_split, XS, X)
-        self._rhs = ca.Function("rhs", [X, U, P], [ode])
-        self._out_names = list(outs[0].keys())
-        out = ca.substitute(ca.vertcat(*[ca.vertcat(*o.values()) for o in outs]), XS, X)
-        self._outputs = ca.Function("outputs", [X, U, P], [out])
-        self._dae_exact = {"x": X, "u": U, "p": P, "ode": ode}
+        split = ca.Function("rhs_split", [X, XS, U, P, H], [ode_split])
+        inputs = ca.Function("hull_in", [X, U, P], [ca.vertcat(*hull_in)])
+        xm, um, pm = (ca.MX.sym(k, v.shape[0]) for k, v in (("x", X), ("u", U), ("p", P)))
+        h_in = inputs(xm, um, pm)
+        hm = ca.vertcat(*[kinds[i]["table"](h_in[starts[i]:starts[i + 1]])
+                          for i in range(n) if sizes[i]])
+        ode = split(xm, xm, um, pm, hm)
+        self._rhs = ca.Function("rhs", [xm, um, pm], [ode])
+        self._out_names = kinds[0]["out_names"]
+        out = ca.substitute(ca.vertcat(*outs), XS, X)
+        if ca.depends_on(out, H):
+            out = ca.Function("outputs_h", [X, U, P, H], [out])(xm, um, pm, hm)
+            self._outputs = ca.Function("outputs", [xm, um, pm], [out])
+        else:
+            self._outputs = ca.Function("outputs", [X, U, P], [out])
+        self._dae_exact = {"x": xm, "u": um, "p": pm, "ode": ode}
         self._dae = self._dae_exact
         if self.interaction is not None and not exact_newton:
-            split = ca.Function("rhs_split", [X, XS, U, P], [ode_split])
-            xm, um, pm = (ca.MX.sym(k, v.shape[0]) for k, v in (("x", X), ("u", U), ("p", P)))
-            self._dae = {"x": xm, "u": um, "p": pm, "ode": split(xm, ca.stop_diff(xm, 1), um, pm)}
+            self._dae = {"x": xm, "u": um, "p": pm,
+                         "ode": split(xm, ca.stop_diff(xm, 1), um, pm, hm)}
         self._opts = {"abstol": tol if abstol is None else abstol, "reltol": tol,
                       "max_num_steps": 20000,
                       "disable_internal_warnings": True, "show_eval_warnings": False}
@@ -187,17 +250,72 @@ class Simulator:
         self._n = n
 
     # ------------------------------------------------------------------ building blocks
-    def _boat_parts(self, i, X, U, P, ca):
-        setup = self.boats[i]
-        x = X[N_STATES * i:N_STATES * (i + 1)]
-        p = ca.vertcat(U[N_LAW * i:N_LAW * (i + 1)], P[N_TRIM * i:N_TRIM * (i + 1)])
+    def _kind(self, setup, ca):
+        """The functions of a kind of boat (see ``__init__``), built at its first boat:
+        ``rhs(x, p, air) -> (state rates, outputs)``; with sails, ``sails(x, p, air) ->
+        (flow x, y, lift, drag, effective height, centre of effort x, y)`` in the free wind
+        (the interaction's first pass); ``ce_xy(x)``; ``ce_z``; ``out_names``."""
+        key = (id(setup.boat), id(setup.table), id(setup.models), setup.gz)
+        if key not in self._kinds:
+            # built by an earlier simulator of the same (frozen) boat and table on the
+            # default models (the helm's check, then the race): the functions depend on
+            # nothing else. Models of one's own (a mutable dict) are built each time.
+            refs = (setup.boat, setup.table)
+            held = _KINDS.get(key) if setup.models is None else None
+            if held is not None and all(a is b for a, b in zip(held[0], refs)):
+                _KINDS.move_to_end(key)
+                kind = held[1]
+            else:
+                kind = self._build_kind(setup, ca)
+                if setup.models is None:
+                    _KINDS[key] = (refs, kind)
+                    while len(_KINDS) > _KINDS_KEPT:
+                        _KINDS.popitem(last=False)
+            self._kinds[key] = kind
+        kind = self._kinds[key]
+        if self.interaction is not None and kind["sails"] is None \
+                and kind["part"]["models"].get("sails") is not None:
+            part, (x, p, air) = kind["part"], kind["symbols"]
+            first = self._sails_only(part, air, ca)
+            kind["sails"] = ca.Function("sails_free", [x, p, air], [ca.vertcat(
+                first["flow"][0], first["flow"][1], first["lift"], first["drag"],
+                first["h_eff"], *part["ce_xy"])])
+            kind["ce_z"] = first["ce_z"]
+        return kind
+
+    def _build_kind(self, setup, ca):
+        x = ca.SX.sym("x", N_STATES)
+        p = ca.SX.sym("p", N_LAW + N_TRIM)
+        air = ca.SX.sym("air", 2)
+        # the default models' hull table read through a probe: its forces an input h
+        probe = _TableProbe(setup.table, ca) if setup.models is None \
+            and hasattr(setup.table, "function") else None
+        part = self._boat_parts(setup, x, p, ca, probe)
+        f, o = self._boat_rhs(part, air, ca)
+        if probe is not None and len(probe.calls) == 1:
+            h, h_in = probe.calls[0]
+        else:
+            if probe is not None and probe.calls:      # read twice: the tables in the graph
+                part = self._boat_parts(setup, x, p, ca)
+                f, o = self._boat_rhs(part, air, ca)
+            h, h_in = ca.SX(0, 1), ca.SX(0, 1)
+        kind = {"rhs": ca.Function("boat_rhs", [x, p, air, h], [f, ca.vertcat(*o.values())]),
+                "hull_in": ca.Function("hull_in", [x, p], [h_in]), "n_hull": h.shape[0],
+                "table": setup.table.function if h.shape[0] else None,
+                "out_names": list(o.keys()), "sails": None,
+                "ce_xy": ca.Function("ce_xy", [x], [ca.vertcat(*part["ce_xy"])]), "ce_z": 0.0,
+                # what the interaction's first pass is built from, when a simulator asks
+                "part": part, "symbols": (x, p, air)}
+        return kind
+
+    def _boat_parts(self, setup, x, p, ca, table=None):
         phi, theta, psi = x[3], x[4], x[5]
         nu, omega = x[6:9], x[9:12]
         r_hb = ca.mtimes(rot_y(theta, ca), rot_x(phi, ca))
         motion = Motion(nu, omega, phi, theta, psi, x[2], r_hb, ca)
         mass = rigid_body_mass(setup.boat)
         models = setup.models if setup.models is not None else default_models(
-            setup.boat, setup.table, mass, setup.gz)
+            setup.boat, setup.table if table is None else table, mass, setup.gz)
         sails = models.get("sails")
         ce = sails.centre_of_effort() if sails is not None else (0.0, 0.0, 0.0)
         # centre of effort in the earth plane

@@ -45,7 +45,7 @@ Jacobian calls the table's own derivative once a step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -90,6 +90,10 @@ class HullTable:
     function: object
     box: dict
     parts: tuple = ()
+    #: the name its CasADi functions were built under, and its splines' knots and
+    #: coefficients by part (:func:`table_from_splines`: what a cache stores)
+    name: str = "hull"
+    splines: dict = field(default=None, repr=False, compare=False)
 
     def __call__(self, x):
         """Evaluate, numbers or expressions; in an SX graph the splines stay call nodes."""
@@ -176,7 +180,11 @@ def _spline(name: str, values: dict, axes, shape):
     columns. Built from their coefficients, their derivatives cost CasADi a fraction of a
     second, where a fitted interpolant's Jacobian takes seconds a column.
     """
-    import casadi as ca
+    return _bspline(name, *_spline_coefficients(values, axes, shape))
+
+
+def _spline_coefficients(values: dict, axes, shape):
+    """The knots (a list per axis) and the flat coefficients of :func:`_spline`'s splines."""
     from carene.sim.splines import make_interp_spline
     from threadpoolctl import threadpool_limits
 
@@ -193,7 +201,26 @@ def _spline(name: str, values: dict, axes, shape):
             coef = np.moveaxis(spline.c, 0, ax)
             knots.append(spline.t.tolist())
     flat = np.moveaxis(coef, -1, 0).ravel(order="F")      # outputs fastest, then axis 0, ...
-    return ca.Function.bspline(name, knots, flat.tolist(), [3] * len(axes), len(_HULL_COLUMNS))
+    return knots, flat
+
+
+def _bspline(name: str, knots, flat):
+    """The CasADi B-spline function of cubic splines of the hull columns (knots per axis,
+    flat coefficients: :func:`_spline_coefficients`)."""
+    import casadi as ca
+
+    return ca.Function.bspline(name, [list(k) for k in knots], _doubles(flat),
+                               [3] * len(knots), len(_HULL_COLUMNS))
+
+
+def _doubles(values):
+    """The values as an ``array.array`` of doubles, what CasADi's functions take as a list
+    of numbers: the same numbers, converted in a third of a list's time (0.01 s a table)."""
+    from array import array
+
+    out = array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+    return out
 
 
 def _hull_table(name: str, values: dict, axes, shape, tested=None, trim=None,
@@ -202,24 +229,68 @@ def _hull_table(name: str, values: dict, axes, shape, tested=None, trim=None,
     at the reference trim ``trim_ref``) and, with ``trim = (increments, trim axes, shape)``,
     those of the trim increments over speed, heel, leeway and trim, summed in one function
     (see :class:`HullTable`)."""
-    import casadi as ca
-
-    main = _spline(f"{name}_table", values, axes, shape)
+    splines = {"main": _spline_coefficients(values, axes, shape)}
     box = {k: (a[0], a[-1]) for k, a in zip(_AXES, axes)}
-    part = None
     if trim is not None:
         increments, trim_axes, trim_shape = trim
-        part = _spline(f"{name}_trim_table", increments, trim_axes, trim_shape)
+        splines["trim"] = _spline_coefficients(increments, trim_axes, trim_shape)
         box["trim_deg"] = (trim_axes[3][0], trim_axes[3][-1])
     else:
         box["trim_deg"] = (trim_ref - 5.0, trim_ref + 5.0)
     box["trim_ref_deg"] = float(trim_ref)
     box["trim_solved"] = trim is not None
-    x = ca.MX.sym("x", 5)
-    out = main(x[:4]) + (part(_trim_inputs(x)) if part is not None else 0)
     if tested is not None:
         box["tested"] = tested
-    return HullTable(ca.Function(f"{name}_hull", [x], [out]), box, (main, part))
+    return table_from_splines(name, splines, box)
+
+
+def table_from_splines(name: str, splines: dict, box: dict) -> HullTable:
+    """A :class:`HullTable` from its splines' knots and coefficients (``splines["main"]``,
+    and ``splines["trim"]`` for a table over trim) and its box: what
+    :attr:`HullTable.splines` keeps, so that a table can be stored and built again, the
+    same function to the bit."""
+    import casadi as ca
+
+    main = _bspline(f"{name}_table", *splines["main"])
+    part = _bspline(f"{name}_trim_table", *splines["trim"]) if "trim" in splines else None
+    x = ca.MX.sym("x", 5)
+    out = _with_jacobian(main, *splines["main"])(x[:4])
+    if part is not None:
+        out = out + _with_jacobian(part, *splines["trim"])(_trim_inputs(x))
+    return HullTable(ca.Function(f"{name}_hull", [x], [out]), box, (main, part), name, splines)
+
+
+def _with_jacobian(spline, knots, flat):
+    """``spline`` (a CasADi B-spline of the hull columns) as an MX function whose Jacobian
+    is given: its derivative along each axis, the B-spline of one degree less there on the
+    inner knots, with coefficients ``(c[j+1] - c[j]) * (3 / (t[j+4] - t[j+1]))`` (the
+    arithmetic of CasADi's own derivative, so the Jacobian is the same to the bit). CasADi
+    derives it itself from the coefficients in 0.1 s a table, where numpy takes 0.01 s and
+    the functions' construction 0.03 s; the MX graphs of the VPP and the simulator ask for
+    the Jacobian (``jac_penalty`` 0: the Jacobian, never directional derivatives)."""
+    import casadi as ca
+
+    knots = [np.asarray(k, float) for k in knots]
+    n = [len(k) - 4 for k in knots]
+    m = len(_HULL_COLUMNS)
+    coef = np.moveaxis(np.asarray(flat, float).reshape([m] + n, order="F"), 0, -1)
+    derivatives = []
+    for i, t in enumerate(knots):
+        shape = [1] * (len(n) + 1)
+        shape[i] = n[i] - 1
+        scale = (3.0 / (t[4:n[i] + 3] - t[1:n[i]])).reshape(shape)
+        d = np.diff(coef, axis=i) * scale
+        d_knots = [k.tolist() for k in knots]
+        d_knots[i] = t[1:-1].tolist()
+        degrees = [3] * len(n)
+        degrees[i] = 2
+        derivatives.append(ca.Function.bspline(
+            f"{spline.name()}_d{i}", d_knots, _doubles(np.moveaxis(d, -1, 0).ravel(order="F")),
+            degrees, m))
+    x, out = ca.MX.sym("x", len(n)), ca.MX.sym("out", m)
+    name = f"{spline.name()}_given"
+    jac = ca.Function(f"jac_{name}", [x, out], [ca.horzcat(*[d(x) for d in derivatives])])
+    return ca.Function(name, [x], [spline(x)], {"custom_jacobian": jac, "jac_penalty": 0})
 
 
 def _trim_grid(axes, trims):
@@ -381,8 +452,11 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         pts = {k: np.asarray(a)[::n_same] for k, a in pts.items()}
         v = pts["speed_mps"]
         trim = full_trim[::n_same]
+        # the Delft hull without its rudder: for the rudder's increment, else its wetted area
+        # alone (the trim tables)
         no_rudder = delft.forces(v, pts["heel_deg"], trim, pts["leeway_deg"],
-                                 displacement_kg, sea, 0.0)
+                                 displacement_kg, sea, 0.0) \
+            if increment or not hasattr(delft, "wetted_area_m2") else None
         v_fit = np.clip(v, tested_speeds[0], tested_speeds[-1])
         # Beyond the tested speeds a force or moment keeps its coefficient (goes as V^2).
         carry = (v / v_fit) ** 2
@@ -392,6 +466,18 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
                   "leeway": pts["leeway_deg"], "displacement": np.full(v.shape, displacement_kg),
                   "rudder": pts["rudder_deg"]}
         mixed = (pts["leeway_deg"] < 0) & (pts["heel_deg"] > 0)
+        # The quarter the tank tested (heel, leeway >= 0) and its mirror image say nothing
+        # of heel and leeway of opposite signs (a boat starting or tacking sails there);
+        # that quadrant is extended additively from the two tested lines that bound it:
+        # f(heel, leeway) = f(heel, 0) + f(0, leeway) - f(0, 0).
+        if mixed.any():
+            sub = {k: np.asarray(a)[mixed] for k, a in points.items()}
+            zero = np.zeros(int(mixed.sum()))
+            lines = [{**sub, "heel": h, "leeway": b}
+                     for h, b in ((sub["heel"], zero), (zero, sub["leeway"]), (zero, zero))]
+        # every response evaluated at each distinct point once (the grids repeat their
+        # clamped points: a tenth of the work), the points shared by the responses
+        distinct = _Distinct()
 
         def predict(name):
             model = fitted.models[name]
@@ -399,25 +485,23 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
             # interpolation between the levels 0 and 2 deg would make it linear there, and the
             # boat sailing downwind at a fraction of a degree pays twice the induced drag.
             square = ("leeway",) if model.symmetry == "even" else ()
-            out = model.predict(points, square_axes=square)
-            # The quarter the tank tested (heel, leeway >= 0) and its mirror image say nothing
-            # of heel and leeway of opposite signs (a boat starting or tacking sails there);
-            # that quadrant is extended additively from the two tested lines that bound it:
-            # f(heel, leeway) = f(heel, 0) + f(0, leeway) - f(0, 0).
+            out = distinct.predict(model, points, square)
             if mixed.any():
-                sub = {k: np.asarray(a)[mixed] for k, a in points.items()}
-                zero = np.zeros(int(mixed.sum()))
-                at = lambda h, b: model.predict({**sub, "heel": h, "leeway": b},  # noqa: E731
-                                                square_axes=square)
+                at = [distinct.predict(model, p, square) for p in lines]
                 out = out.copy()
-                out[mixed] = (at(sub["heel"], zero) + at(zero, sub["leeway"])
-                              - at(zero, zero))
+                out[mixed] = at[0] + at[1] - at[2]
             return out
 
-        values = {c: predict(r) * carry if r in fitted.models else None
+        # the drag in newtons is not read where the drag coefficient gives it
+        values = {c: predict(r) * carry if r in fitted.models
+                  and not (c == "drag_N" and "ct_ship" in fitted.models) else None
                   for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
         if "ct_ship" in fitted.models:
-            area = no_rudder["wetted_area_m2"].to_numpy()
+            if no_rudder is not None:
+                area = no_rudder["wetted_area_m2"].to_numpy()
+            else:
+                heels, back = np.unique(pts["heel_deg"], return_inverse=True)
+                area = delft.wetted_area_m2(heels, displacement_kg, sea)[back.ravel()]
             model = fitted.models["ct_ship"]
             source = fitted.friction
             ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea) \
@@ -460,6 +544,42 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         "trim": trim_ref, "displacement": float(displacement_kg)}
     table.box["mismatch"] = problems
     return table
+
+
+class _Distinct:
+    """A fitted model's prediction at points that repeat, each distinct point evaluated once.
+
+    The inputs are clamped to the model's levels first, as :meth:`EffectsFit.predict` clamps
+    them: the hull table's grids reach beyond the tested box (speed to Fn 1, heel to 35 deg,
+    leeway to 12 deg, trim 3 deg past the tested), so that most of their points clamp onto a
+    few. The prediction of a point does not depend on the other points it is evaluated with,
+    so the values are the same to the bit. The distinct points of a set of points are found
+    once for all the models with the same factors and levels.
+    """
+
+    def __init__(self):
+        self._found = {}
+
+    def _points(self, model, points):
+        key = (id(points), tuple((f.name, f.column, tuple(f.levels)) for f in model.factors))
+        if key not in self._found:
+            x = model._matrix(points)
+            code = np.zeros(x.shape[0], np.int64)
+            clamped = np.empty_like(x)
+            for i, f in enumerate(model.factors):
+                lv = np.asarray(f.levels, dtype=float)
+                clamped[:, i] = np.clip(x[:, i], lv[0], lv[-1])
+                values, index = np.unique(clamped[:, i], return_inverse=True)
+                code = code * len(values) + index.ravel()
+            _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+            # the points dict is held so that its id is not reused while it is a key
+            self._found[key] = (clamped[first], inverse.ravel(), points)
+        return self._found[key]
+
+    def predict(self, model, points, square_axes=()) -> np.ndarray:
+        """``model.predict(points, square_axes=square_axes)``, each distinct point once."""
+        rows, inverse, _ = self._points(model, points)
+        return model.predict(rows, square_axes=square_axes)[inverse]
 
 
 def curve_pchip(curve):
