@@ -305,7 +305,9 @@ def vpp(
     with progress(as_json) as bar:
         task = bar.add_task("tabulating the hull and building the VPP", total=None)
         with blame(hull_json):
-            table = api.hull_table(boat, fitted, "warn" if allow_mismatch else "refuse")
+            # from the cache of hull tables where this file and boat were sailed before
+            table = api.cached_hull_table(boat, hull_json, accept_edited,
+                                          "warn" if allow_mismatch else "refuse")
         solver = VPP(boat, table)
         bar.update(task, description=f"solving {len(tws_kn) * len(twa_deg)} points")
         polar = solver.polar(tws_kn, twa_deg)

@@ -693,3 +693,27 @@ def test_report_on_a_plan_without_start_h(folder, cli):
     code, _, err = cli("report", rep, "--out", folder / "r.html")
     assert code == 0, err
     assert (folder / "r.html").read_text().startswith("<!")
+
+
+def test_vpp_from_the_cache_of_hull_tables_checks_as_before(folder, cli):
+    """`carene vpp` takes the hull's table from the cache of hull tables where the same file
+    and boat were sailed before: a hull refused for the boat is refused again, a mismatch
+    sailed with --allow-mismatch is warned of again, and an edited hull accepted once with
+    --accept-edited-hull is not accepted without it (the cache's key holds the flag)."""
+    boat = folder / "boat.toml"
+    boat.write_text(replace(boat.read_text(), "lwl_m = 7.10", "lwl_m = 7.90"))
+    hull = folder / "hull.json"
+    grid = ("--tws", "6", "--twa", "40")
+    for _ in range(2):
+        code, _, err = cli("vpp", boat, "--hull", hull, *grid)
+        assert code == 2 and "LWL" in err and err.count("\n") == 1
+    for _ in range(2):
+        code, out, err = cli("vpp", boat, "--hull", hull, *grid, "--allow-mismatch")
+        assert code == 0, err
+        assert "warning" in out and "--allow-mismatch" in out
+    boat.write_text(BOAT)
+    hull_edit(_scale_ct(1.0 + 1e-9))(folder)
+    code, _, err = cli("vpp", boat, "--hull", hull, *grid, "--accept-edited-hull")
+    assert code == 0, err
+    code, _, err = cli("vpp", boat, "--hull", hull, *grid)
+    assert code == 2 and "changed after carene wrote it" in err
