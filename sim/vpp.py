@@ -2,8 +2,9 @@
 
 Unknowns: boat speed V, heel, leeway, rudder angle and trim; sail trim (reef and flat) and
 the crew's position. For each
-true wind speed and angle one nonlinear programme (CasADi, exact derivatives; SQP with
-IPOPT as the fallback) maximises V subject to the five balances of the course frame:
+true wind speed and angle one nonlinear programme (CasADi, exact derivatives; a verified
+Newton-KKT step from a warm start, :mod:`carene.sim.kkt`, else SQP with IPOPT as the
+fallback) maximises V subject to the five balances of the course frame:
 
 - surge: sail drive = hull drag;
 - sway: sail side force (horizontal) = hull side force;
@@ -18,7 +19,9 @@ IPOPT as the fallback) maximises V subject to the five balances of the course fr
   (:mod:`carene.sim.hydrostatics`). A fitted hull whose tank held the trim sails at it.
 
 Heel is bounded by the boat's limit: above it the optimum depowers (reef, flat). Points are
-solved along each true wind speed from a warm start at the previous angle, and again from a
+solved along each true wind speed from a warm start at the previous angle (Newton's method
+on the KKT conditions at the bounds the start sits at, its answer taken only where it
+verifies as a strict local optimum, else SQP from the same start), and again from a
 cold start where a branch may have been lost; then backwards, where the next angle sits on
 the other side of a heel bound (upright or the limit), from that neighbour (two optima can
 coexist there). The faster converged solution is kept and every point carries its solver's
