@@ -15,6 +15,31 @@ __all__ = ["Campaign", "Factor", "InputError", "Plan", "RunSheet", "make_plan", 
            "schedule"]
 
 
+import sys as _sys
+import types as _types
+
+
+class _Package(_types.ModuleType):
+    """The package, whose ``schedule`` is the function :func:`carene.doe.schedule.schedule`,
+    as when the package imported it eagerly: importing the submodule of the same name binds
+    the submodule on its package (the import system's ``setattr``), which hid the function
+    (``from carene.doe import schedule`` gave the module). The submodule stays in
+    ``sys.modules``, where ``from carene.doe.schedule import ...`` finds it."""
+
+    @property
+    def schedule(self):
+        from .schedule import schedule
+
+        return schedule
+
+    @schedule.setter
+    def schedule(self, value):
+        pass
+
+
+_sys.modules[__name__].__class__ = _Package
+
+
 def __getattr__(name):
     import importlib
 

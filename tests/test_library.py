@@ -250,3 +250,24 @@ def test_examples_run(script, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("sys.argv", [script, "--quick"])
     runpy.run_path(str(ROOT / "examples" / script), run_name="__main__")
+
+
+def test_the_doe_packages_names_are_what_they_were():
+    """``carene.doe``'s names load on first use (issue 20's start-up), and ``schedule`` is the
+    run-sheet function whatever was imported before, as when the package imported it eagerly:
+    the submodule of the same name, once imported, used to hide it (``from carene.doe import
+    schedule`` gave the module). A fresh interpreter for each order of imports."""
+    import subprocess
+    import sys
+
+    checks = ["from carene.doe import schedule",
+              "import carene.doe.schedule\nfrom carene.doe import schedule",
+              "from carene.doe import *",
+              "import carene.doe.schedule\nimport carene.doe as d\nschedule = d.schedule"]
+    for code in checks:
+        out = subprocess.run([sys.executable, "-c", code + "\nimport carene.doe as d\n"
+                              "from carene.doe.schedule import in_block\n"
+                              "print(callable(schedule), schedule.__module__, "
+                              "callable(d.Factor), d.make_plan.__name__)"],
+                             capture_output=True, text=True, check=True).stdout.split()
+        assert out == ["True", "carene.doe.schedule", "True", "make_plan"], (code, out)
