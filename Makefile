@@ -17,7 +17,8 @@ SOURCES := $(wildcard carene/*.py doe/*.py fits/*.py sim/*.py reports/*.py data/
 
 .PHONY: demo test bench clean
 
-$(STAMP): pyproject.toml
+# carene/__init__.py holds the version the installed metadata repeats (pyproject.toml reads it)
+$(STAMP): pyproject.toml carene/__init__.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"

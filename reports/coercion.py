@@ -70,6 +70,8 @@ def _path(info, value, param, ctx):
         return coerce_cli_path(value, info, path_type=Path, param=param, ctx=ctx)
     except ValueError:   # an embedded NUL: typer's adapter turns it into its own message
         return _UNSURE
+    except TypeError:    # a typer whose coerce_cli_path takes other arguments: its own way
+        return _UNSURE
 
 
 def _certain(descriptor, value, param, ctx):
@@ -116,7 +118,11 @@ def prefill(command, ctx=None) -> None:
     for p in params:
         d = getattr(p, "type_descriptor", None)
         if d is not None and getattr(p, "_runtime_param", False) is None:
-            p._runtime_param = _CertainOrTyper(d.parameter_info, d.annotation, d)
+            try:   # by keyword: a typer whose RuntimeParam fields move keeps its own coercion
+                p._runtime_param = _CertainOrTyper(parameter_info=d.parameter_info,
+                                                   annotation=d.annotation, descriptor=d)
+            except TypeError:
+                return
 
 
 class CommandGroup(TyperGroup):

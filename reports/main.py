@@ -238,8 +238,9 @@ def run() -> None:
 
     The collector is told that what is alive at the end needs no collecting (``gc.freeze``):
     the interpreter's exit would otherwise walk every object of numpy and pandas once more
-    (0.05-0.09 s of `carene fit`, measured; the objects are freed at exit as before, and
-    exit handlers run)."""
+    (0.05-0.09 s of `carene fit`, measured). Exit handlers and ``weakref.finalize`` still
+    run; what is frozen is not collected, so a reference cycle's ``__del__`` does not run at
+    exit (the outputs are all written, atomically, before this point)."""
     import gc
 
     status = main()
