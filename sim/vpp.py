@@ -1203,9 +1203,17 @@ def _map_wind_speeds(solve, tws_kn, n_points):
         finally:
             os._exit(status)
     os.close(write)
+    done = False
     try:
         mine = [solve(t) for t in tws_kn[0::2]]
+        done = True
     finally:
+        if not done:
+            # this process stops (Ctrl-C, SIGTERM, a fault): the child is stopped too, or it
+            # would solve its whole share before this one could exit (2.3 s measured)
+            import signal
+
+            os.kill(pid, signal.SIGKILL)
         with os.fdopen(read, "rb") as pipe:
             data = pipe.read()
         _, status = os.waitpid(pid, 0)

@@ -681,3 +681,29 @@ def test_polar_in_two_processes_is_the_same(vpp, monkeypatch, child_fails):
     two = vpp.polar(tws, twa)
     assert len(forks) == 1
     assert one.equals(two)
+
+
+def test_an_interrupted_two_process_polar_stops_its_child(monkeypatch):
+    """When this process stops while the forked child still solves (Ctrl-C, SIGTERM sent to
+    this process alone), the child is stopped at once: it used to solve its whole share
+    before this process could exit."""
+    import os
+    import threading
+    import time
+
+    import carene.sim.vpp as vpp_module
+
+    monkeypatch.setattr(vpp_module, "PARALLEL_MIN_POINTS", 1)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)   # pytest-xdist's own threads
+    parent = os.getpid()
+
+    def solve(tws):
+        if os.getpid() != parent:
+            time.sleep(30.0)          # the child's share: long
+            return tws
+        raise KeyboardInterrupt
+
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        vpp_module._map_wind_speeds(solve, [6.0, 10.0], 10**6)
+    assert time.perf_counter() - t0 < 10.0
