@@ -9,8 +9,9 @@ prints it as its one line ``error: <file>: <what>`` with exit status 2). The rul
 - an output that exists is refused without ``force``; a folder, or a place whose folder
   cannot hold it (not a folder, not writable), always;
 - each file is written through a temporary file in its folder and renamed (POSIX
-  ``rename`` is atomic), so that a reader never sees half a file; when several outputs go
-  together (:func:`write_outputs`) and one fails, those already written are removed.
+  ``rename`` is atomic), so that a reader never sees half a file; several outputs that go
+  together (:func:`write_outputs`) are all written to temporary files first and renamed
+  together, so that a failure or an interrupt leaves every one as it was.
 """
 
 from __future__ import annotations
@@ -60,42 +61,79 @@ def check_outputs(outputs, inputs=(), force: bool = False) -> None:
             raise InputError(f"cannot be written: {parent} is not writable", str(out))
 
 
-def write_outputs(items, force: bool = False, inputs=(), cancelled=None) -> None:
-    """Write several outputs together: every one checked first (:func:`check_outputs`), then
-    each written atomically; if one fails, those already written are removed.
+def write_outputs(items, force: bool = False, inputs=(), cancelled=None,
+                  on_written=None) -> None:
+    """Write several outputs together, all or none: every one checked first
+    (:func:`check_outputs`), each then written to a temporary file beside it, and only once
+    all are written are they renamed over their names, with SIGINT and SIGTERM held back
+    for those renames (delivered after them). A failure or an interrupt before the renames
+    leaves every output as it was, an existing one included (``force``: it used to be
+    replaced at once, so that an interrupt among several left new and old side by side).
 
     Parameters
     ----------
     items : iterable of (path, text)
         ``text`` a str, or bytes (images); a ``None`` path is skipped.
     cancelled : callable, optional
-        Asked once the checks pass; when it returns true nothing is written and
-        ``KeyboardInterrupt`` is raised (the command line's signal handlers: a solver may
-        have swallowed an interrupt, and the results are then not what was asked).
+        Asked once the checks pass and again before the renames; when it returns true
+        nothing is written and ``KeyboardInterrupt`` is raised (the command line's signal
+        handlers: a solver may have swallowed an interrupt, and the results are then not
+        what was asked).
+    on_written : callable, optional
+        Called once every output is in place, before a signal held back is delivered (the
+        command line then says that its outputs were written).
     """
     items = [(Path(p), text) for p, text in items if p is not None]
     check_outputs([p for p, _ in items], inputs, force)
     if cancelled is not None and cancelled():
         raise KeyboardInterrupt
-    done = []
+    staged = []
     try:
         for path, text in items:
-            existed = path.exists()
-            write_atomic(path, text, True)
-            done.append((path, existed))
-    except BaseException:
-        for path, existed in done:
-            if not existed:
-                path.unlink(missing_ok=True)
-        raise
+            if path.exists() and not force:
+                raise InputError("exists; pass --force to overwrite it", str(path))
+            staged.append((_stage(path, text), path))
+        if cancelled is not None and cancelled():
+            raise KeyboardInterrupt
+        with _signals_held():
+            for i, (tmp, path) in enumerate(staged):
+                try:
+                    os.replace(tmp, path)
+                except OSError as e:
+                    raise InputError(f"cannot be written: {e.strerror or e}; "
+                                     f"{i} of {len(staged)} outputs written", str(path)) from None
+            staged = []
+            if on_written is not None:
+                on_written()
+    finally:
+        for tmp, _ in staged:
+            Path(tmp).unlink(missing_ok=True)
 
 
-def write_atomic(path, text, force: bool) -> None:
-    """Write ``text`` (str, or bytes for images) to ``path`` through a temporary file in the
-    same folder, then rename."""
-    path = Path(path)
-    if path.exists() and not force:
-        raise InputError("exists; pass --force to overwrite it", str(path))
+class _signals_held:
+    """SIGINT and SIGTERM held back (blocked, then delivered) while the outputs are renamed,
+    where the platform can block signals and this is the main thread."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.mask = None
+        if hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread():
+            self.mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self.mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.mask)
+        return False
+
+
+def _stage(path: Path, text) -> str:
+    """``text`` written to a temporary file beside ``path`` (its name returned), with an
+    ordinary file's permissions."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -111,6 +149,23 @@ def write_atomic(path, text, force: bool) -> None:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; an output is an ordinary file
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return tmp
+
+
+def write_atomic(path, text, force: bool) -> None:
+    """Write ``text`` (str, or bytes for images) to ``path`` through a temporary file in the
+    same folder, then rename."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise InputError("exists; pass --force to overwrite it", str(path))
+    tmp = _stage(path, text)
+    try:
         os.replace(tmp, path)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)

@@ -46,6 +46,8 @@ class _Terminated(KeyboardInterrupt):
 _terminated = False
 #: Set by either handler: a signal arrived, whether or not its exception got through.
 _signalled = False
+#: Set once the command's outputs are all written (an interrupt after that loses nothing).
+_written = False
 
 
 #: How often a swallowed interrupt is raised again, s.
@@ -62,7 +64,11 @@ def write(items, force: bool, inputs=()) -> None:
     once a signal arrived."""
     from carene.outputs import write_outputs
 
-    write_outputs(items, force, inputs, cancelled)
+    def written():
+        global _written
+        _written = True
+
+    write_outputs(items, force, inputs, cancelled, written)
 
 
 def _retry() -> None:
@@ -97,10 +103,11 @@ def _on_sigint(signum, frame):
 
 def _interrupted() -> int:
     """One line and the shell's status for the signal: 130 (SIGINT) or 143 (SIGTERM)."""
+    what = ("its outputs were all written before it" if _written else "nothing was written")
     if _terminated:
-        typer.echo("error: terminated (SIGTERM); nothing was written", err=True)
+        typer.echo(f"error: terminated (SIGTERM); {what}", err=True)
         return 143
-    typer.echo("error: interrupted; nothing was written", err=True)
+    typer.echo(f"error: interrupted; {what}", err=True)
     return 130
 
 
@@ -187,8 +194,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from carene.reports.cli import app
 
-    global _terminated, _signalled
-    _terminated = _signalled = False
+    global _terminated, _signalled, _written
+    _terminated = _signalled = _written = False
     args = list(sys.argv[1:] if argv is None else argv)
     as_json = "--json" in args
     if not args:

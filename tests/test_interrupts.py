@@ -84,8 +84,10 @@ def _outputs(d: Path, name: str) -> list:
     return sorted(p.name for p in d.iterdir() if name.split(".")[0] in p.name)
 
 
+# Each command's work outlasts its CPU threshold several times over (issue 20 made the fit
+# fast: 40 folds at order 3 took 1.5 s of CPU, under the 1.8 s the signal waits for).
 CASES = [
-    ("fit", ["fit", "campaign.toml", "fullscale.csv", "--order", "3", "--folds", "40", "--out",
+    ("fit", ["fit", "campaign.toml", "fullscale.csv", "--order", "3", "--folds", "200", "--out",
              "hull_x.json"], "hull_x.json", 1.8),
     ("vpp", ["vpp", "boat.toml", "--tws", "4:20:0.25", "--twa", "30:180:0.5", "--out",
              "polar_x.csv", "--polar-file", "polar_x.pol"], "polar_x.csv", 2.0),

@@ -84,3 +84,66 @@ def test_write_report_never_overwrites_its_inputs(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match="no campaign.toml"):
         carene.write_report(tmp_path / "empty")
+
+
+def test_overwritten_outputs_are_all_new_or_all_old(tmp_path, monkeypatch):
+    """With --force over existing outputs, an interrupt while they are written leaves every
+    one as it was (a newcomer found the new CSV beside the old summary and figure, the
+    summary's SHA-256 then naming another CSV); once they are all staged, a SIGINT waits for
+    the renames and is delivered after them, every output new."""
+    import os
+    import signal
+
+    import carene.outputs as outputs
+
+    files = [tmp_path / n for n in ("race.csv", "race.summary.json", "race.png")]
+    for f in files:
+        f.write_text("old")
+    real = outputs._stage
+    calls = []
+
+    def interrupted_at_the_second(path, text):
+        calls.append(path)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(path, text)
+
+    monkeypatch.setattr(outputs, "_stage", interrupted_at_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        write_outputs([(f, "new") for f in files], force=True)
+    assert [f.read_text() for f in files] == ["old"] * 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f.name for f in files)
+    monkeypatch.setattr(outputs, "_stage", real)
+    replace = os.replace
+
+    def signalled_replace(a, b):   # a Ctrl-C arriving in the middle of the renames
+        if b == files[0]:
+            os.kill(os.getpid(), signal.SIGINT)
+        return replace(a, b)
+
+    monkeypatch.setattr(os, "replace", signalled_replace)
+    with pytest.raises(KeyboardInterrupt):
+        write_outputs([(f, "new") for f in files], force=True)
+    assert [f.read_text() for f in files] == ["new"] * 3
+
+
+def test_an_interrupt_once_the_outputs_are_written_says_so(tmp_path, cli, monkeypatch):
+    """A Ctrl-C that lands while a command's outputs are renamed into place is held until
+    they all are, and the one line says they were written (it said "nothing was written"
+    over complete, new outputs); exit status 130 all the same."""
+    import os
+    import signal
+
+    replace, hit = os.replace, []
+
+    def signalled_replace(a, b):
+        if not hit:
+            hit.append(b)
+            os.kill(os.getpid(), signal.SIGINT)
+        return replace(a, b)
+
+    monkeypatch.setattr(os, "replace", signalled_replace)
+    code, _, err = cli("init", tmp_path / "c")
+    assert code == 130 and hit
+    assert err == "error: interrupted; its outputs were all written before it\n"
+    assert (tmp_path / "c" / "campaign.toml").is_file() and (tmp_path / "c" / "boat.toml").is_file()
