@@ -495,6 +495,8 @@ def simulate_race(
     meta_out = artefact_path(out) if out is not None else None
     check_outputs([out, meta_out, plot], [boat_toml, hull_json], force)
     opt.sailing(tws, duration, gain)
+    for t in tacks:       # a tack at -10 s or after the end was sailed as no tack at all
+        opt.tack_time(t, duration)
     with progress(as_json) as bar:
         boat, table, target = _sim_setup(boat_toml, hull_json, tws, bar, accept_edited,
                                          "--gain: ", gain)

@@ -80,7 +80,9 @@ def grid(text: str, what: str, lo: float, hi: float) -> list[float]:
                  f"({b:g}:{a:g}:{step:g}?)")
         if (b - a) / step > 10000:
             fail(f"{what} {text!r} asks for more than 10000 values")
-        values = list(np.arange(a, b + step / 2, step))
+        # the values from start in steps up to stop, never past it (4:21:3 sailed 22 kn)
+        n = int(np.floor((b - a) / step + 1e-9))
+        values = list(np.arange(a, a + (n + 0.5) * step, step))
     if not all(np.isfinite(values)):
         fail(f"{what} {text!r}: every value must be a finite number")
     if not values or min(values) < lo or max(values) > hi:
@@ -174,8 +176,13 @@ def reduction(ship_water: str, ship_temp: float, line: str, form_factor, convent
     if not T_RANGE_C[0] <= ship_temp <= T_RANGE_C[1]:
         fail(f"--ship-temp {ship_temp:g} °C is outside the formulas' range "
              f"{T_RANGE_C[0]:g} to {T_RANGE_C[1]:g} °C")
-    if form_factor is not None and not 0.5 <= form_factor <= 2.0:
-        fail(f"--form-factor must be a 1 + k between 0.5 and 2, got {form_factor:g}")
+    from carene.sanity import FORM_FACTOR_REFUSED
+
+    # a 1 + k given is held to the band a measured one is (0.5 was accepted and applied)
+    lo, hi = FORM_FACTOR_REFUSED
+    if form_factor is not None and not lo <= form_factor <= hi:
+        fail(f"--form-factor must be a 1 + k between {lo:g} and {hi:g} (the band a "
+             f"measured one is held to), got {form_factor:g}")
     fixed_k = CONVENTIONS[one_of(convention, CONVENTIONS, "--convention")][1]
     if fixed_k is not None and form_factor is not None:
         fail(f"--convention {convention} fixes 1 + k = {fixed_k:g}; leave out --form-factor")
@@ -190,8 +197,10 @@ def interaction(mode: str, k: float, separation: float, vortex_model: str = "lif
         fail(f"--interaction {mode!r}: expected vortex, wake, both or none")
     if vortex_model not in ("lifting_line", "point"):
         fail(f"--vortex-model {vortex_model!r}: expected lifting_line or point")
-    if not (k >= 0 and separation > 0):
-        fail("--k must not be negative and --separation must be positive")
+    if not k >= 0:
+        fail(f"--k must not be negative, got {k:g}")
+    if not separation > 0:
+        fail(f"--separation must be positive, got {separation:g}")
     from carene.sim.interaction import Interaction
 
     return Interaction(*modes[mode], k=k, model=vortex_model)

@@ -233,3 +233,18 @@ def test_every_help_text_renders_as_written(path, cmd, capsys):
     for text in [t for t in texts if t]:
         words = " ".join(text.split())
         assert words in shown, (path, words)
+
+
+def test_a_grid_stops_at_its_stop():
+    """``start:stop:step`` never goes past stop (``--tws 4:21:3`` sailed 22 kn and ``--twa
+    30:178:10`` 180 degrees; ``--twa 30:180:40`` was refused as outside 0 to 180 for the 190
+    it made); on a stop the steps reach it is kept, as before."""
+    from carene.reports.options import grid
+
+    assert grid("4:21:3", "--tws", 0.5, 60.0) == [4.0, 7.0, 10.0, 13.0, 16.0, 19.0]
+    assert grid("30:178:10", "--twa", 0.0, 180.0)[-1] == 170.0
+    assert grid("30:180:40", "--twa", 0.0, 180.0) == [30.0, 70.0, 110.0, 150.0]
+    assert grid("4:20:2", "--tws", 0.5, 60.0) == [4.0 + 2 * i for i in range(9)]
+    fine = grid("30:180:0.5", "--twa", 0.0, 180.0)
+    assert len(fine) == 301 and fine[-1] == 180.0
+    assert grid("0.1:0.3:0.1", "--x", 0.0, 1.0) == list(__import__("numpy").arange(0.1, 0.35, 0.1))
