@@ -455,6 +455,7 @@ def rehearse(
 
 @simulate_app.command("race")
 def simulate_race(
+    ctx: typer.Context,
     boat_toml: Path = typer.Argument(..., help="Boat file (TOML, full scale, with [inertia])."),
     hull_json: Optional[Path] = typer.Option(None, "--hull", help="A fitted hull (ship scale) "
                                              "instead of the Delft hull."),
@@ -495,8 +496,11 @@ def simulate_race(
     meta_out = artefact_path(out) if out is not None else None
     check_outputs([out, meta_out, plot], [boat_toml, hull_json], force)
     opt.sailing(tws, duration, gain)
-    for t in tacks:       # a tack at -10 s or after the end was sailed as no tack at all
-        opt.tack_time(t, duration)
+    # a tack given at -10 s or after the end was sailed as no tack at all; the default's
+    # 125 s may fall after a short run's end, as no tack
+    given = ctx.get_parameter_source("tack_at").name != "DEFAULT"
+    for t in tacks:
+        opt.tack_time(t, duration if given else float("inf"))
     with progress(as_json) as bar:
         boat, table, target = _sim_setup(boat_toml, hull_json, tws, bar, accept_edited,
                                          "--gain: ", gain)
