@@ -264,13 +264,21 @@ def hull_table(boat, hull=None, mismatch: str = "refuse"):
     return tabulate_fitted(hull, delft, boat.mass.displacement_kg, mismatch=mismatch)
 
 
+#: How a command sails a hull file not tested for the boat (the refusal's last words).
+ALLOW_MISMATCH = "sail it anyway with --allow-mismatch"
+#: ... and why ``carene simulate`` cannot.
+SIMULATE_MISMATCH = ("carene simulate cannot sail it anyway: give it a hull file tested for "
+                     "this boat, or no --hull for the boat's Delft hull")
+
+
 def cached_hull_table(boat, hull_path=None, accept_edited: bool = False,
-                      mismatch: str = "refuse"):
+                      mismatch: str = "refuse", anyway: str = ALLOW_MISMATCH):
     """:func:`hull_table` of the boat on the hull file ``hull_path`` (ship scale; None: the
     boat's Delft hull), from the cache of hull tables where this file, boat and code were
     tabulated before (:mod:`carene.hull_cache`, the same table to the bit), else tabulated
     and stored. A fault of the hull file, or a hull not tested for the boat, is an
-    :class:`~carene.inputs.InputError` naming the file, as without the cache."""
+    :class:`~carene.inputs.InputError` naming the file, as without the cache; a hull not
+    tested for the boat says how to sail it anyway: ``anyway`` (the caller's way)."""
     from carene import hull_cache
     from carene.inputs import InputError
     from carene.sim.boat import delft_hull
@@ -288,7 +296,13 @@ def cached_hull_table(boat, hull_path=None, accept_edited: bool = False,
                  hull_path is not None and accept_edited)
 
     def tabulate():
+        from carene.sim.vpp import hull_boat_mismatch, mismatch_refusal
+
         hull = None if hull_path is None else load_hull(hull_path, accept_edited, "ship")
+        problems = [] if hull is None or mismatch == "warn" else hull_boat_mismatch(
+            hull, delft_hull(boat).geometry.lwl_m, boat.mass.displacement_kg)
+        if problems:
+            raise InputError(mismatch_refusal(problems, anyway), str(hull_path))
         try:
             return hull_table(boat, hull, mismatch)
         except ValueError as e:
@@ -338,7 +352,7 @@ def start_upwind(boat_path, hull_path=None, tws_kn: float = 5.0, accept_edited: 
     boat = read_boat(boat_path)
     if boat.inertia is None:
         raise InputError(NO_INERTIA, str(boat_path))
-    table = cached_hull_table(boat, hull_path, accept_edited)
+    table = cached_hull_table(boat, hull_path, accept_edited, anyway=SIMULATE_MISMATCH)
     if on_target is not None:
         on_target()
     try:

@@ -348,13 +348,19 @@ def sweep(
     out: Path = typer.Option(..., "--out", help="Write every job's polar (CSV) here."),
     spread: Optional[Path] = typer.Option(None, "--spread", help="With --bootstrap: write the "
                                           "replicas' spread per TWS and TWA (CSV)."),
+    allow_mismatch: bool = typer.Option(
+        False, "--allow-mismatch", help="Sail hull files whose ship LWL or tested "
+        "displacements do not fit a boat (warned with the figures) instead of refusing them."),
     accept_edited: bool = ACCEPT_EDITED,
     force: bool = typer.Option(False, "--force", help="Overwrite outputs that exist."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ):
     """Polars of many boats, many fitted hulls, or bootstrap replicas of one fit (the tank's
     uncertainty carried into the polar), in parallel on local processes or a Dask cluster."""
-    from carene.sim.sweep import polar_spread, run_sweep, sweep_jobs
+    from dataclasses import replace
+
+    from carene.sim.sweep import mismatches, polar_spread, run_sweep, sweep_jobs
+    from carene.sim.vpp import mismatch_refusal
 
     tws_kn, twa_deg = opt.grid(tws, "--tws", 0.5, 60.0), opt.grid(twa, "--twa", 0.0, 180.0)
     if spread is not None and not bootstrap:
@@ -366,6 +372,14 @@ def sweep(
         fail(f"--bootstrap must not be negative, got {bootstrap}")
     boat_objs = [(str(b), api.read_boat(b)) for b in boats]
     hull_objs = [(str(h), api.load_hull(h, accept_edited, "ship")) for h in (hulls or [])]
+    # every boat x hull pair checked before any work (a refusal in a worker was a traceback)
+    misfits = mismatches(boat_objs, hull_objs)
+    if misfits and not allow_mismatch:
+        b, h, problems = misfits[0]
+        n = len(misfits) - 1
+        more = f"; and {n} more boat and hull pair{'s' if n > 1 else ''}" if n else ""
+        fail(mismatch_refusal(problems, api.ALLOW_MISMATCH).replace(
+            "this boat", f"the boat {b}", 1) + more, h)
     if bootstrap:
         if len(hull_objs) != 1 or campaign is None or fullscale_csv is None:
             fail("--bootstrap needs exactly one --hull and its --campaign and --fullscale")
@@ -373,13 +387,15 @@ def sweep(
                                   campaign, fullscale_csv)
     else:
         jobs = sweep_jobs(boat_objs, hull_objs, tws_kn, twa_deg)
+    if misfits:
+        jobs = [replace(j, mismatch="warn") for j in jobs]
     with progress(as_json) as bar, blame(None, RuntimeError):
         task = bar.add_task(f"{len(jobs)} polars", total=len(jobs))
         polars = run_sweep(jobs, workers, scheduler, lambda _: bar.advance(task))
     sp = polar_spread(polars[polars["replica"] > 0]) if bootstrap else None
     write([(out, to_csv(polars)), (spread, to_csv(sp) if spread is not None else None)],
           force, inputs=inputs)
-    summary = {**sim_summaries.sweep_summary(polars, len(jobs), sp), "out": str(out)}
+    summary = {**sim_summaries.sweep_summary(polars, len(jobs), sp, misfits), "out": str(out)}
     finish(as_json, summary, lambda: show.print_sweep(summary, bootstrap), out, spread)
 
 

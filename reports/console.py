@@ -333,8 +333,14 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
 
 
 def print_sweep(summary: dict, bootstrap: int) -> None:
-    console.print(f"{summary['jobs']} polars, {summary['converged']} of {summary['points']} "
-                  f"points converged")
+    """``carene sweep``: jobs and points converged, the hulls sailed though not tested for
+    their boat, the replicas' spread."""
+    console.print(f"{_count(summary['jobs'], 'polar')}, {summary['converged']} of "
+                  f"{_count(summary['points'], 'point')} converged")
+    for m in summary.get("hull_mismatch", []):
+        for p in m["problems"]:
+            console.print(f"  [yellow]warning[/yellow]: {m['boat']} on {m['hull']}: {p} "
+                          "(sailed anyway: --allow-mismatch)")
     if bootstrap:
         console.print(f"the {bootstrap} replicas' boat speed: standard deviation "
                       f"{summary['speed_sd_kn']['median']:.3f} kn at the median point, "

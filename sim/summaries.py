@@ -72,11 +72,14 @@ def polar_summary(polar, best, boat, hull=None, hull_label: str = "delft", box=N
             "hull_mismatch": list((box or {}).get("mismatch", []))}
 
 
-def sweep_summary(polars, jobs: int, spread=None) -> dict:
+def sweep_summary(polars, jobs: int, spread=None, mismatches=()) -> dict:
     """A sweep's polars: jobs, points, converged; with replicas' ``spread``
     (:func:`carene.sim.sweep.polar_spread`) the boat speed's standard deviation at the
-    median point and at worst."""
-    out = {"jobs": jobs, "points": int(len(polars)), "converged": int(polars["converged"].sum())}
+    median point and at worst; the boats sailed on hulls not tested for them
+    (``mismatches``: :func:`carene.sim.sweep.mismatches`)."""
+    out = {"jobs": jobs, "points": int(len(polars)), "converged": int(polars["converged"].sum()),
+           "hull_mismatch": [{"boat": b, "hull": h, "problems": list(p)}
+                             for b, h, p in mismatches]}
     if spread is not None:
         out["speed_sd_kn"] = {"median": float(spread["speed_sd_kn"].median()),
                               "max": float(spread["speed_sd_kn"].max())}

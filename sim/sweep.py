@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 __all__ = ["PolarJob", "solve_polar", "run_sweep", "polar_spread", "sweep_jobs",
-           "bootstrap_jobs"]
+           "bootstrap_jobs", "mismatches"]
 
 
 @dataclass(frozen=True)
@@ -29,17 +29,40 @@ class PolarJob:
     twa_deg: tuple
     hull: object = None             # a FittedHull (or a bootstrap replica of one); None: Delft
     meta: dict = field(default_factory=dict)
+    # a hull not tested for the boat: "refuse" (ValueError) or "warn" (sailed, see
+    # carene.sim.vpp.tabulate_fitted)
+    mismatch: str = "refuse"
 
 
-def sweep_jobs(boats, hulls, tws_kn, twa_deg) -> list[PolarJob]:
+def mismatches(boats, hulls) -> list[tuple[str, str, list[str]]]:
+    """Each pair of a boat (label, Boat) and a fitted hull (label, FittedHull) where the hull
+    was not tested for the boat (:func:`carene.sim.vpp.hull_boat_mismatch`: its ship LWL,
+    its displacements), as ``(boat label, hull label, problems)``: what a sweep would refuse
+    in its workers, found before any polar is solved."""
+    from .boat import delft_hull
+    from .vpp import hull_boat_mismatch
+
+    out = []
+    for label, boat in boats:
+        lwl_m = delft_hull(boat).geometry.lwl_m
+        for name, hull in hulls:
+            problems = hull_boat_mismatch(hull, lwl_m, boat.mass.displacement_kg)
+            if problems:
+                out.append((label, name, problems))
+    return out
+
+
+def sweep_jobs(boats, hulls, tws_kn, twa_deg, mismatch: str = "refuse") -> list[PolarJob]:
     """Each boat (label, Boat) on each hull (label, FittedHull), or on its own Delft hull
-    when no hull is given; labelled ``"<boat> | <hull>"``."""
+    when no hull is given; labelled ``"<boat> | <hull>"``. ``mismatch``: a hull not tested
+    for its boat refused or sailed (warned: :func:`mismatches`)."""
     jobs = []
     for label, boat in boats:
         if not hulls:
             jobs.append(PolarJob(f"{label} | delft", boat, tuple(tws_kn), tuple(twa_deg)))
         for name, hull in hulls:
-            jobs.append(PolarJob(f"{label} | {name}", boat, tuple(tws_kn), tuple(twa_deg), hull))
+            jobs.append(PolarJob(f"{label} | {name}", boat, tuple(tws_kn), tuple(twa_deg), hull,
+                                 mismatch=mismatch))
     return jobs
 
 
@@ -74,7 +97,7 @@ def solve_polar(job: PolarJob) -> pd.DataFrame:
     delft = delft_hull(job.boat)
     disp = job.boat.mass.displacement_kg
     table = (tabulate_delft(delft, disp) if job.hull is None else
-             tabulate_fitted(job.hull, delft, disp))
+             tabulate_fitted(job.hull, delft, disp, mismatch=job.mismatch))
     polar = VPP(job.boat, table).polar(list(job.tws_kn), list(job.twa_deg))
     polar.insert(0, "job", job.label)
     for k, v in job.meta.items():

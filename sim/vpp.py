@@ -60,6 +60,7 @@ from .hydrostatics import pitch_crew_moment, pitch_restoring_moment, righting_ar
 __all__ = ["HullTable", "tabulate_delft", "tabulate_fitted", "VPP", "KNOT", "best_vmg",
            "default_speeds", "MAX_FROUDE", "SPINNAKER_MIN_TWA_DEG",
            "upright_model_ct", "curve_offset", "curve_pchip", "CURVE_WEIGHT", "hull_boat_mismatch",
+           "mismatch_refusal",
            "MISMATCH_TOLERANCE", "FLAT_MIN", "SAIL_SET_STOP_MARGIN"]
 
 from carene.units import KNOT  # noqa: E402  (re-exported)
@@ -379,6 +380,14 @@ def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
     return out
 
 
+def mismatch_refusal(problems, anyway: str = "sail it anyway with mismatch='warn'") -> str:
+    """The refusal of a hull file not tested for the boat (``problems``:
+    :func:`hull_boat_mismatch`), ending with ``anyway``: how its caller sails it anyway (a
+    command its option, a library call ``mismatch='warn'``), or why it cannot."""
+    return ("this hull file was not tested for this boat: " + "; ".join(problems)
+            + (f" ({anyway})" if anyway else ""))
+
+
 def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None, heels=None,
                     leeways=None, rudders=None, max_froude: float = MAX_FROUDE,
                     mismatch: str = "refuse") -> HullTable:
@@ -417,8 +426,7 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     """
     problems = hull_boat_mismatch(fitted, delft.geometry.lwl_m, displacement_kg)
     if problems and mismatch != "warn":
-        raise ValueError("this hull file was not tested for this boat: " + "; ".join(problems)
-                         + " (sail it anyway with mismatch='warn', carene vpp --allow-mismatch)")
+        raise ValueError(mismatch_refusal(problems))
     missing = [r for r in FITTED_RESPONSES[1:] if r not in fitted.models]
     if "ct_ship" not in fitted.models and FITTED_RESPONSES[0] not in fitted.models:
         missing.insert(0, "ct_ship or drag_N_ship")

@@ -157,3 +157,88 @@ def pd_read(path):
     import pandas as pd
 
     return pd.read_csv(path)
+
+
+def _heavy_boat(tmp_path, old="displacement_kg = 1800.0", new="displacement_kg = 2300.0",
+                name="heavy.toml"):
+    """The data's boat with one line changed (default: 2300 kg), written as ``name``."""
+    text = BOAT.read_text()
+    assert old in text
+    path = tmp_path / name
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("extra", [("--workers", "1"), ("--workers", "2"), ("--json",)])
+def test_sweep_refuses_a_hull_not_tested_for_a_boat_in_one_line(tmp_path, cli, fitted, extra):
+    """A boat 2300 kg on a hull tested at 1605 to 2006 kg (ship scale), or 10 % longer than
+    its ship LWL: the one-line error on the hull file naming the boat and --allow-mismatch,
+    exit 2, before any polar is solved (was a worker's traceback, exit 1)."""
+    _, folder = fitted
+    hull, out = folder / "hull.json", tmp_path / "sw.csv"
+    for boat in (_heavy_boat(tmp_path),
+                 _heavy_boat(tmp_path, "lwl_m = 7.10", "lwl_m = 7.85", "long.toml")):
+        code, stdout, err = cli("sweep", boat, "--hull", hull, "--tws", "8", "--twa", "40",
+                                "--out", out, *extra)
+        text = (json.loads(stdout)["error"] if extra == ("--json",) else err)
+        assert code == 2 and "Traceback" not in err
+        assert "not tested for the boat" in text and str(boat) in text
+        assert "--allow-mismatch" in text and "mismatch='warn'" not in text
+        if extra != ("--json",):
+            assert err.startswith(f"error: {hull}: ") and err.count("\n") == 1
+        assert not out.exists()
+
+
+def test_sweep_checks_every_pair_before_solving(tmp_path, cli, fitted, monkeypatch):
+    """The refusal comes before the first polar (the solver is never called) and counts the
+    other pairs that do not fit."""
+    import carene.sim.sweep as sweep
+
+    _, folder = fitted
+    monkeypatch.setattr(sweep, "run_sweep", lambda *a, **k: pytest.fail("solved"))
+    long = _heavy_boat(tmp_path, "lwl_m = 7.10", "lwl_m = 7.85", "long.toml")
+    code, _, err = cli("sweep", BOAT, _heavy_boat(tmp_path), long, "--hull", folder / "hull.json",
+                       "--tws", "8", "--twa", "40", "--out", tmp_path / "sw.csv")
+    assert code == 2 and "heavy.toml" in err and "and 1 more boat and hull pair\n" in err
+
+
+def test_sweep_sails_a_mismatch_when_allowed_and_warns(tmp_path, cli, fitted):
+    """--allow-mismatch: the boat sails the hull, the summary keeps the figures, the
+    terminal warns with them."""
+    _, folder = fitted
+    boat, hull = _heavy_boat(tmp_path), folder / "hull.json"
+    args = ("sweep", boat, "--hull", hull, "--tws", "8", "--twa", "40", "--workers", "1",
+            "--allow-mismatch")
+    code, stdout, err = cli(*args, "--out", tmp_path / "a.csv", "--json")
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["points"] == 1 and s["converged"] == 1
+    (m,) = s["hull_mismatch"]
+    assert m["boat"] == str(boat) and m["hull"] == str(hull)
+    assert len(m["problems"]) == 1 and "displacement 2300 kg" in m["problems"][0]
+    code, stdout, err = cli(*args, "--out", tmp_path / "b.csv")
+    assert code == 0, err
+    assert "1 polar, 1 of 1 point converged" in stdout
+    assert "warning" in stdout and "2300 kg" in stdout and "--allow-mismatch" in stdout
+
+
+def test_each_way_to_sail_a_mismatch_is_named_by_its_caller(tmp_path, cli, fitted):
+    """The refusal names how its caller sails the hull anyway: the library mismatch='warn',
+    carene vpp --allow-mismatch, carene simulate (which has no such option) that it cannot."""
+    from carene.sim.boat import delft_hull
+    from carene.sim.vpp import tabulate_fitted
+
+    hull, folder = fitted
+    boat = _heavy_boat(tmp_path)
+    big = read_boat(boat)
+    with pytest.raises(ValueError, match="mismatch='warn'") as e:
+        tabulate_fitted(hull, delft_hull(big), big.mass.displacement_kg)
+    assert "carene" not in str(e.value)
+    code, _, err = cli("vpp", boat, "--hull", folder / "hull.json", "--tws", "8", "--twa", "40")
+    assert code == 2 and "(sail it anyway with --allow-mismatch)" in err
+    assert "mismatch='warn'" not in err
+    for cmd in ("race", "tack"):
+        code, _, err = cli("simulate", cmd, boat, "--hull", folder / "hull.json")
+        assert code == 2 and err.count("\n") == 1 and "not tested for this boat" in err
+        assert "--allow-mismatch" not in err and "mismatch='warn'" not in err
+        assert "cannot sail it" in err
