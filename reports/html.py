@@ -67,6 +67,23 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _stored_best_vmg(artefact: dict | None, polar: pd.DataFrame):
+    """The best VMG ``carene vpp`` solved and stored in the polar's artefact (its
+    ``best_vmg`` records, :func:`carene.sim.summaries.polar_summary`'s), and True; or
+    ``(None, False)`` where the artefact lacks it or holds other wind speeds than the
+    polar's."""
+    records = (artefact or {}).get("best_vmg")
+    if not records:
+        return None, False
+    best = pd.DataFrame(records)
+    need = {"tws_kn", "upwind_twa_deg", "upwind_vmg_kn", "upwind_speed_kn",
+            "downwind_twa_deg", "downwind_vmg_kn", "downwind_speed_kn"}
+    ok_tws = set(polar.loc[polar["converged"].astype(bool), "tws_kn"].astype(float))
+    if not need <= set(best.columns) or set(best["tws_kn"].astype(float)) != ok_tws:
+        return None, False
+    return best, True
+
+
 def _artefact(path: Path) -> dict | None:
     """What a command left beside its output (``plan.summary.json`` beside ``plan.csv``)."""
     from carene.artefacts import read_artefact
@@ -291,9 +308,16 @@ def build_report(folder) -> tuple[str, dict]:
             parts.append(f"<p class=warn>plan.csv does not match the campaign's factors: "
                          f"{html.escape(str(e))}</p>")
         if "start_h" in sheet.columns and "day" in sheet.columns:
-            parts.append(f"<p>Run sheet: {len(sheet)} carriage runs, "
-                         f"{pd.to_numeric(sheet['start_h']).max():.1f} h "
-                         f"of tank time over {pd.to_numeric(sheet['day']).max()} days.</p>")
+            # the tank time carene plan printed (the sheet's total, its last run included),
+            # where the plan's summary is of this sheet; else the last run's start, said so
+            rs = (pa or {}).get("plan", {}).get("run_sheet") or {}
+            if rs.get("total_h") is not None and rs.get("carriage_runs") == len(sheet):
+                hours = f"{rs['total_h']:.1f} h of tank time"
+            else:
+                hours = (f"the last starting after {pd.to_numeric(sheet['start_h']).max():.1f} h "
+                         "of tank time")
+            parts.append(f"<p>Run sheet: {len(sheet)} carriage runs, {hours} over "
+                         f"{pd.to_numeric(sheet['day']).max()} days.</p>")
             parts.append(_img(F.run_sheet_timeline(sheet), "run sheet timeline"))
             n_fig += 1
 
@@ -431,7 +455,15 @@ def build_report(folder) -> tuple[str, dict]:
             parts.append(_table(bad[["tws_kn", "twa_deg", "status"]].set_index("tws_kn")))
         from .exports import certificate_table
 
-        best = best_vmg(polar)
+        best, solved = _stored_best_vmg(arte["polar.csv"], polar)
+        if solved:
+            parts.append("<p class=note>Best VMG as carene vpp solved it (the true wind angle "
+                         "an unknown; polar.summary.json), as the terminal printed it.</p>")
+        else:
+            best = best_vmg(polar)
+            parts.append("<p class=warn>Best VMG: the best converged points of the polar's "
+                         "TWA grid (polar.summary.json does not hold carene vpp's solved best "
+                         "VMG); carene vpp's solved optimum may lie between the grid's angles.</p>")
         values, marks = certificate_table(polar, best)
         cert = values.copy().astype(object)
         for r in cert.index:

@@ -376,3 +376,64 @@ def test_polar_diagram_marks_vmg_and_extrapolated_points():
     np.testing.assert_allclose(up.get_ydata(), best["upwind_speed_kn"])
     hollow = [ln for ln in ax.lines if ln.get_marker() == "o" and ln.get_mfc() == "none"][0]
     assert len(hollow.get_xdata()) == int(polar["outside_tested_box"].sum()) > 0
+
+
+def _copy_folder(folder, tmp_path):
+    d = tmp_path / "demo"
+    shutil.copytree(folder, d)
+    return d
+
+
+def _cells(text, table_id):
+    """The text of the cells of the HTML table ``table_id``."""
+    start = text.index(f'id="{table_id}"')
+    return [c.strip() for c in re.findall(r"<td[^>]*>([^<]*)</td>",
+                                          text[start:text.index("</table>", start)])]
+
+
+def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path):
+    """The report's numbers are the commands' (two builds, each ~5 s: one test).
+
+    Best VMG: the polar's artefact holds the best VMG carene vpp solved (the TWA an unknown,
+    given here by hand between the grid's angles): the certificate shows it, not the grid's
+    best point, which the report does not recompute (was: the grid's, 40° where the terminal
+    said 38.7°); without it, the grid's best, said to be the grid's.
+    Tank time: the total carene plan printed (plan.summary.json's total_h, the last run
+    included), not the last run's start (was 168.7 h against the plan's 169.0 h); without
+    the plan's summary, the start said to be the last run's."""
+    import json
+
+    from carene.artefacts import artefact_text
+    from carene.reports.html import build_report
+    from carene.sim.vpp import best_vmg
+
+    d = _copy_folder(folder, tmp_path)
+    polar = pd.read_csv(d / "polar.csv")
+    grid = best_vmg(polar)
+    solved = grid.copy()
+    solved["upwind_twa_deg"] = [37.2, 41.6]         # between the grid's 30, 40, 50°
+    solved["upwind_vmg_kn"] = grid["upwind_vmg_kn"] + 0.013
+    solved["downwind_twa_deg"] = [163.4, 171.8]
+    solved["upwind_optimised"] = solved["downwind_optimised"] = True
+    (d / "polar.summary.json").write_text(artefact_text(
+        "vpp", {"boat": d / "boat.toml"}, {"best_vmg": solved.to_dict(orient="records")}))
+    total = json.loads((d / "plan.summary.json").read_text())["plan"]["run_sheet"]["total_h"]
+    last = pd.read_csv(d / "plan.csv")["start_h"].max()
+    assert f"{total:.1f}" != f"{last:.1f}"
+
+    doc, _ = build_report(d)
+    cert = _cells(doc, "certificate")
+    for v in (37.2, 41.6, 163.4, 171.8):
+        assert f"{v:.0f}" in cert
+    for v in solved["upwind_vmg_kn"]:
+        assert f"{v:.2f}" in cert
+    assert "as carene vpp solved it" in doc and "TWA grid" not in doc
+    assert f"carriage runs, {total:.1f} h of tank time over" in doc
+
+    (d / "polar.summary.json").unlink()
+    (d / "plan.summary.json").unlink()
+    doc, _ = build_report(d)
+    cert = _cells(doc, "certificate")
+    assert f"{grid['upwind_twa_deg'].iloc[0]:.0f}" in cert and "37" not in cert
+    assert "the best converged points of the polar's TWA grid" in doc
+    assert f"the last starting after {last:.1f} h of tank time" in doc
