@@ -319,8 +319,16 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
         console.print(f"  [yellow]not converged[/yellow]: TWS {r.tws_kn:g} kn, TWA "
                       f"{r.twa_deg:g}°: {r.status}")
     if summary["outside_tested_box"]:
-        console.print(f"  [yellow]{summary['outside_tested_box']} points sail outside the box the "
-                      "hull was tested in[/yellow] (extrapolated; column outside_tested_box)")
+        n = summary["outside_tested_box"]
+        console.print(f"  [yellow]{_count(n, 'point')} {'sails' if n == 1 else 'sail'} outside "
+                      "the box the hull was tested in[/yellow] (extrapolated; column "
+                      "outside_tested_box)")
+    bound = summary.get("at_table_bound") or []
+    if bound:
+        console.print(f"  [yellow]{_count(len(bound), 'point')} "
+                      f"{'sits' if len(bound) == 1 else 'sit'} at a bound of the hull "
+                      "table[/yellow] (its solution capped by the table; column at_table_bound): "
+                      + _bound_places(bound))
     table = Table(title="best VMG")
     for col in ("TWS kn", "upwind TWA", "VMG kn", "speed kn", "downwind TWA", "VMG kn ",
                 "speed kn "):
@@ -330,6 +338,16 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
                       f"{r.upwind_speed_kn:.2f}", f"{r.downwind_twa_deg:.1f}°",
                       f"{r.downwind_vmg_kn:.2f}", f"{r.downwind_speed_kn:.2f}")
     console.print(table)
+
+
+def _bound_places(points) -> str:
+    """``leeway 12° at TWA 30° (TWS 8, 10 kn); ...``: the points at a bound of the hull
+    table (:func:`carene.sim.summaries.table_bound_points`), by bound and TWA."""
+    groups: dict = {}
+    for p in points:
+        groups.setdefault((p["bound"], p["twa_deg"]), []).append(p["tws_kn"])
+    return "; ".join(f"{b} at TWA {twa:g}° (TWS {', '.join(f'{t:g}' for t in tws)} kn)"
+                     for (b, twa), tws in groups.items())
 
 
 def print_sweep(summary: dict, bootstrap: int) -> None:

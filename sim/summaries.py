@@ -10,7 +10,9 @@ every default the boat file left to carene is said, as the numbers' honesty asks
 
 from __future__ import annotations
 
-__all__ = ["tank_summary", "held_notes", "polar_summary", "sweep_summary", "rehearsal_summary",
+from carene.units import KNOT
+
+__all__ = ["tank_summary", "held_notes", "polar_summary", "table_bound_points", "TABLE_BOUNDS", "sweep_summary", "rehearsal_summary",
            "REHEARSAL_CAVEAT", "race_summary", "tack_summary"]
 
 #: What a rehearsal cannot know: said with every one.
@@ -52,17 +54,51 @@ def held_notes(hull, boat) -> list[str]:
     return notes
 
 
+#: The hull table's bounds a VPP point can sit at (:meth:`carene.sim.vpp.VPP.polar`'s
+#: ``at_table_bound``): the box's key, the polar's column, the name said, to the unit said.
+TABLE_BOUNDS = (("speed_mps", "speed_kn", "speed", "kn", 1 / KNOT),
+                ("leeway_deg", "leeway_deg", "leeway", "°", 1.0),
+                ("rudder_deg", "rudder_deg", "rudder", "°", 1.0),
+                ("trim_deg", "trim_deg", "trim", "°", 1.0))
+
+
+def table_bound_points(polar, box=None) -> list[dict]:
+    """The points of a polar at a bound of the hull table (column ``at_table_bound``: held
+    there by the table, not found by the balance), each with the bound it sits at, e.g.
+    ``"leeway 12°"`` (``box``: the hull table's box; "a bound of the hull table" without
+    it)."""
+    if "at_table_bound" not in polar:
+        return []
+    out = []
+    for r in polar[polar["at_table_bound"].astype(bool)].to_dict(orient="records"):
+        which = []
+        for key, col, name, unit, factor in TABLE_BOUNDS:
+            bounds = (box or {}).get(key)
+            if bounds is None or col not in r:
+                continue
+            v = r[col] / factor if key == "speed_mps" else r[col]
+            for b in bounds:
+                if abs(v - b) < 1e-6 * max(1.0, abs(b)):
+                    which.append(f"{name} {b * factor:g}{unit}" if unit == "°" else
+                                 f"{name} {b * factor:.2f} {unit}")
+        out.append({"tws_kn": float(r["tws_kn"]), "twa_deg": float(r["twa_deg"]),
+                    "bound": ", ".join(which) or "a bound of the hull table"})
+    return out
+
+
 def polar_summary(polar, best, boat, hull=None, hull_label: str = "delft", box=None) -> dict:
     """A polar table (:meth:`carene.sim.vpp.VPP.polar`) and its best VMG as plain data: the
     points converged and not (with the solver's status), those outside the hull's tested
-    box, the largest balance residual of a converged point, the boat file's defaults, the
-    hull's mismatch with the boat (``box``: the hull table's box) and notes."""
+    box, those at a bound of the hull table (:func:`table_bound_points`), the largest
+    balance residual of a converged point, the boat file's defaults, the hull's mismatch
+    with the boat (``box``: the hull table's box) and notes."""
     failed = polar[~polar["converged"]]
     ok = polar["converged"]
     return {"points": int(len(polar)), "converged": int(ok.sum()),
             "notes": held_notes(hull, boat),
             "hull": hull_label,
             "outside_tested_box": int(polar["outside_tested_box"].sum()),
+            "at_table_bound": table_bound_points(polar, box),
             "not_converged": failed[["tws_kn", "twa_deg", "status"]].to_dict(orient="records"),
             "best_vmg": best.to_dict(orient="records"),
             "max_balance_residual": float(polar.loc[ok, "balance_residual"].max())

@@ -1,0 +1,70 @@
+"""What `carene vpp`, `sweep` and the others print: the flags of the numbers said on the
+terminal as the report says them, in English (one point, two points)."""
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from carene.sim.boat import read_boat
+
+ROOT = Path(__file__).resolve().parent.parent
+KNOT = 1852 / 3600
+
+#: A hull table's bounds as carene.sim.vpp's tables keep them (m/s, degrees).
+BOX = {"speed_mps": (0.2, 8.0), "leeway_deg": (-12.0, 12.0), "rudder_deg": (-15.0, 15.0),
+       "trim_deg": (-4.0, 5.0)}
+
+
+def _polar():
+    """Five points by hand: two held at leeway 12° at TWA 30°, one at the rudder's -15°,
+    one at the top speed 8 m/s (15.55 kn), one inside every bound."""
+    rows = [(8.0, 30.0, 4.0, 12.0, -2.0), (10.0, 30.0, 4.5, 12.0, -2.0),
+            (20.0, 115.0, 9.0, 0.1, -15.0), (20.0, 150.0, 8.0 / KNOT, 0.1, 1.0),
+            (10.0, 90.0, 6.0, 3.0, 2.0)]
+    p = pd.DataFrame(rows, columns=["tws_kn", "twa_deg", "speed_kn", "leeway_deg", "rudder_deg"])
+    p["trim_deg"] = 0.5
+    p["at_table_bound"] = [True, True, True, True, False]
+    p["outside_tested_box"] = [True, False, False, False, False]
+    p["converged"], p["status"], p["balance_residual"] = True, "converged", 1e-12
+    p["vmg_kn"] = p["speed_kn"] * 0.5
+    return p
+
+
+def test_table_bound_points_say_which_bound_and_where():
+    from carene.sim.summaries import table_bound_points
+
+    got = table_bound_points(_polar(), BOX)
+    assert got == [{"tws_kn": 8.0, "twa_deg": 30.0, "bound": "leeway 12°"},
+                   {"tws_kn": 10.0, "twa_deg": 30.0, "bound": "leeway 12°"},
+                   {"tws_kn": 20.0, "twa_deg": 115.0, "bound": "rudder -15°"},
+                   {"tws_kn": 20.0, "twa_deg": 150.0, "bound": "speed 15.55 kn"}]
+    # no box: the point still said to be at a bound
+    assert {p["bound"] for p in table_bound_points(_polar())} == {"a bound of the hull table"}
+
+
+def test_vpp_prints_the_points_at_a_bound_of_the_hull_table(capsys):
+    """`carene vpp` says on the terminal, as the report does, that points sit at the hull
+    table's bound (the demo's fitted polar: 6, leeway 12° at TWA 30°), their count and where
+    (was: the report only); one point outside the tested box is one point, not "1 points"."""
+    from carene.reports.console import print_polar
+    from carene.sim.summaries import polar_summary
+
+    polar = _polar()
+    boat = read_boat(ROOT / "data" / "boat.toml")
+    summary = polar_summary(polar, pd.DataFrame(), boat, box=BOX)
+    print_polar(summary, boat, polar, pd.DataFrame(columns=["tws_kn"]), 0)
+    out = " ".join(capsys.readouterr().out.split())
+    assert "4 points sit at a bound of the hull table" in out
+    assert "leeway 12° at TWA 30° (TWS 8, 10 kn)" in out
+    assert "rudder -15° at TWA 115° (TWS 20 kn)" in out and "speed 15.55 kn at TWA 150°" in out
+    assert "1 point sails outside the box" in out and "1 points" not in out
+
+
+@pytest.mark.parametrize("jobs,points,expect", [(1, 1, "1 polar, 1 of 1 point converged"),
+                                                (3, 12, "3 polars, 11 of 12 points converged")])
+def test_sweep_counts_in_english(capsys, jobs, points, expect):
+    from carene.reports.console import print_sweep
+
+    print_sweep({"jobs": jobs, "points": points, "converged": min(points, 11)}, 0)
+    assert expect in capsys.readouterr().out
