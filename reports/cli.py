@@ -390,7 +390,8 @@ def sweep(
     if misfits:
         jobs = [replace(j, mismatch="warn") for j in jobs]
     with progress(as_json) as bar, blame(None, RuntimeError):
-        task = bar.add_task(f"{len(jobs)} polars", total=len(jobs))
+        task = bar.add_task(f"{len(jobs)} polar{'' if len(jobs) == 1 else 's'}",
+                            total=len(jobs))
         polars = run_sweep(jobs, workers, scheduler, lambda _: bar.advance(task))
     sp = polar_spread(polars[polars["replica"] > 0]) if bootstrap else None
     write([(out, to_csv(polars)), (spread, to_csv(sp) if spread is not None else None)],

@@ -124,10 +124,10 @@ def print_plan(plan, sheet=None) -> None:
         n_pro = int(in_block(sheet.table["change"], "prohaska").sum())
         n_cur = int(in_block(sheet.table["change"], "upright curve").sum())
         console.print(f"[bold]run sheet[/bold]: {len(sheet.table)} carriage runs "
-                      f"({d.runs} configurations + {n_ref} reference runs"
-                      + (f" + {n_pro} Prohaska runs" if n_pro else "")
-                      + (f" + {n_cur} upright-curve runs" if n_cur else "") + "), "
-                      f"{sheet.total_h:.1f} h over {sheet.days} days; "
+                      f"({_count(d.runs, 'configuration')} + {_count(n_ref, 'reference run')}"
+                      + (f" + {_count(n_pro, 'Prohaska run')}" if n_pro else "")
+                      + (f" + {_count(n_cur, 'upright-curve run')}" if n_cur else "") + "), "
+                      f"{sheet.total_h:.1f} h over {_count(sheet.days, 'day')}; "
                       f"{_count(c['ballast'], 'ballast change')}, "
                       f"{_count(c['attitude'], 'attitude change')}")
         console.print(f"ordering saves {sheet.saving_h:.1f} h against a random order "
@@ -143,7 +143,7 @@ def print_campaign_plan(cp, held: dict) -> None:
                       + ", ".join(f"{k} = {v:g}" for k, v in held.items()))
     for f in cp.friendly:
         console.print(f"tank-friendly alternative, more aberration for less tank time: "
-                      f"{f['plan']}: {f['total_h']:.1f} h over {f['days']} days, saving "
+                      f"{f['plan']}: {f['total_h']:.1f} h over {_count(f['days'], 'day')}, saving "
                       f"{f['saving_h']:.1f} h")
     notes(cp.notes)
 
@@ -161,9 +161,11 @@ def print_augment(cp) -> None:
 def print_tank(summary: dict, measured) -> None:
     """``carene tank``: the runs, days, water, bad runs, the ranges measured, the files."""
     t = summary["water_temp_C"]
-    console.print(f"tested {summary['runs']} runs over {summary['days']} days in "
+    console.print(f"tested {_count(summary['runs'], 'run')} over "
+                  f"{_count(summary['days'], 'day')} in "
                   f"{summary['water']} water at {min(t):.2f} to {max(t):.2f} °C; "
-                  f"{len(summary['bad_runs'])} bad runs slipped in (the truth file says which)")
+                  f"{_count(len(summary['bad_runs']), 'bad run')} slipped in (the truth file "
+                  "says which)")
     for name in ("drag_N", "side_force_N", "sinkage_mm"):
         col = measured[name]
         console.print(f"  {name:>14}: {col.min():9.3f} to {col.max():9.3f}")
@@ -189,7 +191,8 @@ def print_reduction(red, summary: dict, dsyhs, lambda_: float) -> None:
         console.print(f"  using the given 1 + k = {red.form_factor_given:g} instead")
     for h, r in red.by_heel.items():
         console.print(f"  heel {h:g}°: 1 + k = {r.form_factor:.4f} ± {r.form_factor_se:.4f} "
-                      f"({r.n_points} points{'; ' + '; '.join(r.warnings) if r.warnings else ''})")
+                      f"({_count(r.n_points, 'point')}"
+                      f"{'; ' + '; '.join(r.warnings) if r.warnings else ''})")
     if dsyhs is not None:
         t = Table(title="upright Rr/(rho g V) x 1000, DSYHS convention, beside Keuning & "
                         "Katgert 2008")
@@ -270,8 +273,9 @@ def print_fit(hull, strata: dict | None = None) -> None:
     degree, p, order = hull.order3_degree, hull.parameters, hull.order_asked
     smooth = (f" (order-3 tables of degree {degree}: {p} parameters)"
               if degree and order >= 3 else "")
-    console.print(f"fitted {len(hull.models)} responses on {len(hull.runs)} runs "
-                  f"({hull.configurations} configurations), order {order}{smooth}, "
+    console.print(f"fitted {_count(len(hull.models), 'response')} on "
+                  f"{_count(len(hull.runs), 'run')} "
+                  f"({_count(hull.configurations, 'configuration')}), order {order}{smooth}, "
                   f"{hull.scale} scale")
     if hull.physics is not None and hull.physics.form_factor is not None:
         ph = hull.physics
@@ -282,11 +286,12 @@ def print_fit(hull, strata: dict | None = None) -> None:
         shares = sorted(m.variance_shares().items(), key=lambda kv: -kv[1])[:5]
         console.print("  largest effects: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in shares))
         if m.aliased:
-            console.print(f"  [yellow]aliased[/yellow] ({len(m.aliased)} terms, minimum-norm "
+            console.print(f"  [yellow]aliased[/yellow] ({_count(len(m.aliased), 'term')}, minimum-norm "
                           f"split): {', '.join(m.aliased[:8])}{' …' if len(m.aliased) > 8 else ''}")
     if hull.upright_curve:
         uc = hull.upright_curve
-        console.print(f"upright curve: {len(uc['speed_mps'])} speeds ({uc['runs']} unflagged runs) "
+        console.print(f"upright curve: {_count(len(uc['speed_mps']), 'speed')} "
+                      f"({_count(uc['runs'], 'unflagged run')}) "
                       "stored with the fit; the VPP takes the upright CT's shape between the "
                       "speed levels from it, and weighs it against the model at the levels")
     for col, st in (strata or {}).items():
@@ -312,7 +317,8 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
     for m in summary["hull_mismatch"]:
         console.print(f"  [yellow]warning[/yellow]: {m} (sailed anyway: --allow-mismatch)")
     if filled:
-        console.print(f"  [yellow]{filled} points did not converge[/yellow]: the routing files "
+        console.print(f"  [yellow]{_count(filled, 'point')} did not converge[/yellow]: the "
+                      "routing files "
                       "hold them interpolated along TWA (the CSV keeps them empty)")
     notes(summary["notes"], "  ")
     for r in polar[~polar["converged"]].itertuples():
@@ -360,7 +366,8 @@ def print_sweep(summary: dict, bootstrap: int) -> None:
             console.print(f"  [yellow]warning[/yellow]: {m['boat']} on {m['hull']}: {p} "
                           "(sailed anyway: --allow-mismatch)")
     if bootstrap:
-        console.print(f"the {bootstrap} replicas' boat speed: standard deviation "
+        whose = "replica's" if bootstrap == 1 else "replicas'"
+        console.print(f"the {bootstrap} {whose} boat speed: standard deviation "
                       f"{summary['speed_sd_kn']['median']:.3f} kn at the median point, "
                       f"{summary['speed_sd_kn']['max']:.3f} kn at worst")
 
@@ -374,7 +381,8 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
 
     metric, target, seeds = summary["metric"], summary["target"], summary["seeds"]
     notes([escape(summary["caveat"]), *(escape(n) for n in summary["notes"])])
-    t = Table(title=f"rehearsal: medians over {seeds} seeds (spread: lowest to highest seed)")
+    t = Table(title=f"rehearsal: medians over {_count(seeds, 'seed')} (spread: lowest to "
+                    "highest seed)")
     cols = [("plan", "plan"), ("truth", "truth"), ("hours", "h"), ("days", "days"),
             ("heldout_ct_mean %", "held-out CT %"), ("ct_ship cv %", "CV CT %")]
     if with_polar:
@@ -402,7 +410,8 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
         console.print(f"no plan reaches {what} <= {target:g} % on the campaign's hull")
     else:
         console.print(f"[bold]pick[/bold] for {what} <= {target:g} %: "
-                      f"{picked['plan']}: {picked['hours']:.1f} h over {picked['days']:.0f} days")
+                      f"{picked['plan']}: {picked['hours']:.1f} h over "
+                      f"{_count(round(picked['days']), 'day')}")
 
 
 # -------------------------------------------------------------------------------------- simulate
@@ -417,8 +426,8 @@ def print_race(summary: dict, boat_name: str) -> None:
                   f"start, [bold]{s['final_lead_m']:.1f} m[/bold] after {s['end_time_s']:g} s "
                   f"(gain {s['gain_m']:+.1f} m; interaction: {s['interaction']})")
     if s["outside_hull_model_samples"]:
-        console.print(f"  [yellow]{s['outside_hull_model_samples']} samples outside the "
-                      "hull model's box[/yellow] (clamped; column outside_hull_model)")
+        console.print(f"  [yellow]{_count(s['outside_hull_model_samples'], 'sample')} "
+                      "outside the hull model's box[/yellow] (clamped; column outside_hull_model)")
     console.print(f"sailed in {s['wall_time_s']:.2f} s: {s['real_time_factor']:.0f} times "
                   "real time")
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from carene.units import KNOT
 
-__all__ = ["tank_summary", "held_notes", "polar_summary", "table_bound_points", "TABLE_BOUNDS", "sweep_summary", "rehearsal_summary",
+__all__ = ["tank_summary", "held_notes", "polar_summary", "table_bound_points", "TABLE_BOUNDS",
+           "sweep_summary", "rehearsal_summary",
            "REHEARSAL_CAVEAT", "race_summary", "tack_summary"]
 
 #: What a rehearsal cannot know: said with every one.

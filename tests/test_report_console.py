@@ -68,3 +68,24 @@ def test_sweep_counts_in_english(capsys, jobs, points, expect):
 
     print_sweep({"jobs": jobs, "points": points, "converged": min(points, 11)}, 0)
     assert expect in capsys.readouterr().out
+
+
+def test_one_of_a_thing_is_said_in_the_singular(capsys):
+    """One run, day, bad run, sample, replica: no "1 days", "1 bad runs", "1 samples"."""
+    from carene.reports.console import print_race, print_sweep, print_tank
+
+    measured = pd.DataFrame({"drag_N": [1.0], "side_force_N": [0.0], "sinkage_mm": [0.0]})
+    print_tank({"runs": 1, "days": 1, "water": "fresh", "water_temp_C": [15.0],
+                "bad_runs": [7], "out": "m.csv", "truth": None}, measured)
+    print_race({"tws_kn": 5.0, "target_twa_deg": 42.0, "target_awa_deg": 20.0,
+                "completed": True, "start_lead_m": 4.0, "final_lead_m": 5.0, "end_time_s": 10.0,
+                "gain_m": 1.0, "interaction": "none", "outside_hull_model_samples": 1,
+                "wall_time_s": 0.1, "real_time_factor": 100.0}, "boat")
+    print_sweep({"jobs": 2, "points": 2, "converged": 2,
+                 "speed_sd_kn": {"median": 0.1, "max": 0.2}}, 1)
+    out = " ".join(capsys.readouterr().out.split())
+    assert "tested 1 run over 1 day in fresh water" in out
+    assert "1 bad run slipped in" in out and "1 sample outside the hull model's box" in out
+    assert "the 1 replica' boat speed" not in out and "the 1 replica's boat speed" in out
+    for plural in ("1 runs", "1 days", "1 bad runs", "1 samples", "1 replicas"):
+        assert plural not in out
