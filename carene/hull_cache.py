@@ -15,7 +15,8 @@ The entries live in one folder: ``$CARENE_CACHE_DIR``, else the platform's user 
 (:func:`carene.outputs.write_atomic`: a temporary file in the folder, then renamed), so a
 failed write leaves nothing behind; an entry that cannot be read (corrupt, truncated, of
 another format) is ignored and written again. A cache that cannot be written (a read-only
-folder) costs the table's time, never the command.
+folder, a file where the folder should be) costs the table's time, never the command; why
+is kept (:func:`unusable`) for the command to say in one note.
 """
 
 from __future__ import annotations
@@ -30,12 +31,28 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["cache_dir", "table_key", "load_table", "store_table", "cached_table", "FORMAT"]
+__all__ = ["cache_dir", "table_key", "load_table", "store_table", "cached_table", "FORMAT",
+           "unusable"]
 
 #: The entries' format: an entry of another is ignored (and rebuilt).
 FORMAT = "carene-hull-table-1"
 #: The entries kept (4-5 MB each): storing one more removes the least recently used.
 MAX_ENTRIES = 16
+
+
+#: Why this process could not write the cache (None: it could, or has not tried).
+_unusable: str | None = None
+
+
+def unusable(clear: bool = False) -> str | None:
+    """Why the cache could not be written in this process (its folder and the system's
+    reason), or None: a command says it in one note (the library does not print);
+    ``clear``: forgotten once said."""
+    global _unusable
+    why = _unusable
+    if clear:
+        _unusable = None
+    return why
 
 
 def cache_dir() -> Path:
@@ -141,9 +158,17 @@ def store_table(key: str, table) -> bool:
             arrays[f"{part}_knots{i}"] = np.asarray(k, float)
     buf = io.BytesIO()
     np.savez(buf, **arrays)
+    global _unusable
     try:
         write_atomic(_path(key), buf.getvalue(), force=True)
-    except InputError:
+    except InputError as e:
+        folder, why = cache_dir(), e.message.removeprefix("cannot be written: ")
+        for p in (folder, *folder.parents):     # the nearest that exists: a file in the way?
+            if p.exists():
+                why = why if p.is_dir() else \
+                    "a file, not a folder" if p == folder else f"{p} is a file, not a folder"
+                break
+        _unusable = f"{folder}: {why}"
         return False
     _prune()
     return True

@@ -37,12 +37,31 @@ def emit_json(obj) -> None:
 
 
 def finish(as_json: bool, summary: dict, render, *written) -> None:
-    """A command's result: ``summary`` as JSON, or ``render()`` and the files written."""
+    """A command's result: ``summary`` as JSON, or ``render()`` and the files written; and
+    a cache of hull tables that could not be written, said (on stderr under ``--json``)."""
     if as_json:
         emit_json(summary)
     else:
         render()
         wrote(*written)
+    cache_note(as_json)
+
+
+def cache_note(as_json: bool = False) -> None:
+    """One note where this command could not write the cache of hull tables
+    (:func:`carene.hull_cache.unusable`): the command went on, tabulating the hull."""
+    import sys
+
+    cache = sys.modules.get("carene.hull_cache")     # not imported: not used
+    why = cache.unusable(clear=True) if cache is not None else None
+    if why is None:
+        return
+    text = (f"the cache of hull tables cannot be written ({why}): the hull is tabulated "
+            "again each time; CARENE_CACHE_DIR names a folder to use instead")
+    if as_json:
+        typer.echo(f"note: {text}", err=True)
+    else:
+        notes([text])
 
 
 def figure(plot, name: str, *args):
@@ -333,7 +352,7 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
     if bound:
         console.print(f"  [yellow]{_count(len(bound), 'point')} "
                       f"{'sits' if len(bound) == 1 else 'sit'} at a bound of the hull "
-                      "table[/yellow] (its solution capped by the table; column at_table_bound): "
+                      "table[/yellow] (held at its edge; column at_table_bound): "
                       + _bound_places(bound))
     table = Table(title="best VMG")
     for col in ("TWS kn", "upwind TWA", "VMG kn", "speed kn", "downwind TWA", "VMG kn ",
@@ -426,8 +445,11 @@ def print_race(summary: dict, boat_name: str) -> None:
                   f"start, [bold]{s['final_lead_m']:.1f} m[/bold] after {s['end_time_s']:g} s "
                   f"(gain {s['gain_m']:+.1f} m; interaction: {s['interaction']})")
     if s["outside_hull_model_samples"]:
-        console.print(f"  [yellow]{_count(s['outside_hull_model_samples'], 'sample')} "
-                      "outside the hull model's box[/yellow] (clamped; column outside_hull_model)")
+        # the VPP's words for the same bound (print_polar): held at the table's edge
+        n = s["outside_hull_model_samples"]
+        console.print(f"  [yellow]{_count(n, 'sample')} {'sails' if n == 1 else 'sail'} beyond a "
+                      "bound of the hull table[/yellow] (held at its edge; column "
+                      "outside_hull_model)")
     console.print(f"sailed in {s['wall_time_s']:.2f} s: {s['real_time_factor']:.0f} times "
                   "real time")
 

@@ -497,7 +497,8 @@ def build_report(folder) -> tuple[str, dict]:
                          f"{html.escape(boats[0])} leads {html.escape(boats[1])} to windward by "
                          f"{lead['lead_m'].iloc[0]:.1f} m at the start and <b>"
                          f"{lead['lead_m'].iloc[-1]:.1f} m</b> after {end:g} s; "
-                         f"{outside} samples sail outside the hull model's box.</p>")
+                         f"{outside} {'sample sails' if outside == 1 else 'samples sail'} "
+                         "beyond a bound of the hull table (held at its edge).</p>")
             parts.append(_img(F.race_tracks(tracks, lead), "race tracks and gain"))
             n_fig += 1
             mid = tracks[np.isclose(tracks["time_s"], round(end / 2))]

@@ -143,8 +143,8 @@ def rehearsal_summary(result, metric: str, target: float, picked, seeds: int,
 def race_summary(race, target: dict, tws_kn: float, interaction: str, tacks,
                  wall_s: float) -> dict:
     """The two-boat race (:class:`~carene.sim.race.RaceResult`): the target, the left boat's
-    lead at the start and the end, the gain, how fast it ran, and the samples sailed outside
-    the hull model's box (clamped)."""
+    lead at the start and the end, the gain, how fast it ran, and the samples sailed beyond
+    a bound of the hull table (held at its edge: clamped)."""
     res = race.result
     return {"completed": res.completed, "message": res.message, "end_time_s": res.end_time_s,
             "tws_kn": tws_kn, "target_twa_deg": target["twa_deg"],

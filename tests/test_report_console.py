@@ -55,7 +55,7 @@ def test_vpp_prints_the_points_at_a_bound_of_the_hull_table(capsys):
     summary = polar_summary(polar, pd.DataFrame(), boat, box=BOX)
     print_polar(summary, boat, polar, pd.DataFrame(columns=["tws_kn"]), 0)
     out = " ".join(capsys.readouterr().out.split())
-    assert "4 points sit at a bound of the hull table" in out
+    assert "4 points sit at a bound of the hull table (held at its edge;" in out
     assert "leeway 12° at TWA 30° (TWS 8, 10 kn)" in out
     assert "rudder -15° at TWA 115° (TWS 20 kn)" in out and "speed 15.55 kn at TWA 150°" in out
     assert "1 point sails outside the box" in out and "1 points" not in out
@@ -85,7 +85,8 @@ def test_one_of_a_thing_is_said_in_the_singular(capsys):
                  "speed_sd_kn": {"median": 0.1, "max": 0.2}}, 1)
     out = " ".join(capsys.readouterr().out.split())
     assert "tested 1 run over 1 day in fresh water" in out
-    assert "1 bad run slipped in" in out and "1 sample outside the hull model's box" in out
+    assert "1 bad run slipped in" in out and "1 sample sails beyond a bound of the hull table" in out
     assert "the 1 replica' boat speed" not in out and "the 1 replica's boat speed" in out
+    assert "clamped" not in out      # the VPP's words for the table's bound (held at its edge)
     for plural in ("1 runs", "1 days", "1 bad runs", "1 samples", "1 replicas"):
         assert plural not in out
