@@ -312,7 +312,12 @@ def build_report(folder) -> tuple[str, dict]:
             # where the plan's summary is of this sheet; else the last run's start, said so
             rs = (pa or {}).get("plan", {}).get("run_sheet") or {}
             if rs.get("total_h") is not None and rs.get("carriage_runs") == len(sheet):
-                hours = f"{rs['total_h']:.1f} h of tank time"
+                # the summary keeps 2 decimals (168.95): rounded half up to carene plan's
+                # one, 169.0 (the float 168.95 is 168.9499..., which :.1f makes 168.9)
+                from decimal import ROUND_HALF_UP, Decimal
+
+                total = Decimal(str(rs["total_h"])).quantize(Decimal("0.1"), ROUND_HALF_UP)
+                hours = f"{total} h of tank time"
             else:
                 hours = (f"the last starting after {pd.to_numeric(sheet['start_h']).max():.1f} h "
                          "of tank time")

@@ -391,7 +391,8 @@ def _cells(text, table_id):
                                           text[start:text.index("</table>", start)])]
 
 
-def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path):
+def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path, default_plan,
+                                                              default_campaign):
     """The report's numbers are the commands' (two builds, each ~5 s: one test).
 
     Best VMG: the polar's artefact holds the best VMG carene vpp solved (the TWA an unknown,
@@ -399,9 +400,8 @@ def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path):
     best point, which the report does not recompute (was: the grid's, 40° where the terminal
     said 38.7°); without it, the grid's best, said to be the grid's.
     Tank time: the total carene plan printed (plan.summary.json's total_h, the last run
-    included), not the last run's start (was 168.7 h against the plan's 169.0 h); without
-    the plan's summary, the start said to be the last run's."""
-    import json
+    included, rounded as the plan rounds it), not the last run's start (was 168.7 h against
+    the plan's 169.0 h); without the plan's summary, the start said to be the last run's."""
 
     from carene.artefacts import artefact_text
     from carene.reports.html import build_report
@@ -417,9 +417,15 @@ def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path):
     solved["upwind_optimised"] = solved["downwind_optimised"] = True
     (d / "polar.summary.json").write_text(artefact_text(
         "vpp", {"boat": d / "boat.toml"}, {"best_vmg": solved.to_dict(orient="records")}))
-    total = json.loads((d / "plan.summary.json").read_text())["plan"]["run_sheet"]["total_h"]
+    # the tank time as carene plan prints it (reports.console.print_plan): the run sheet's
+    # total to one decimal, 169.0 (168.950 h); its summary keeps 168.95
+    from carene import api
+
+    sheet = api.schedule(default_plan, default_campaign)
+    assert len(sheet.table) == len(pd.read_csv(d / "plan.csv"))
+    total = f"{sheet.total_h:.1f}"
     last = pd.read_csv(d / "plan.csv")["start_h"].max()
-    assert f"{total:.1f}" != f"{last:.1f}"
+    assert total != f"{last:.1f}"
 
     doc, _ = build_report(d)
     cert = _cells(doc, "certificate")
@@ -428,7 +434,7 @@ def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path):
     for v in solved["upwind_vmg_kn"]:
         assert f"{v:.2f}" in cert
     assert "as carene vpp solved it" in doc and "TWA grid" not in doc
-    assert f"carriage runs, {total:.1f} h of tank time over" in doc
+    assert f"carriage runs, {total} h of tank time over" in doc
 
     (d / "polar.summary.json").unlink()
     (d / "plan.summary.json").unlink()
