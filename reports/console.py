@@ -37,12 +37,31 @@ def emit_json(obj) -> None:
 
 
 def finish(as_json: bool, summary: dict, render, *written) -> None:
-    """A command's result: ``summary`` as JSON, or ``render()`` and the files written."""
+    """A command's result: ``summary`` as JSON, or ``render()`` and the files written; and
+    a cache of hull tables that could not be written, said (on stderr under ``--json``)."""
     if as_json:
         emit_json(summary)
     else:
         render()
         wrote(*written)
+    cache_note(as_json)
+
+
+def cache_note(as_json: bool = False) -> None:
+    """One note where this command could not write the cache of hull tables
+    (:func:`carene.hull_cache.unusable`): the command went on, tabulating the hull."""
+    import sys
+
+    cache = sys.modules.get("carene.hull_cache")     # not imported: not used
+    why = cache.unusable(clear=True) if cache is not None else None
+    if why is None:
+        return
+    text = (f"the cache of hull tables cannot be written ({why}): the hull is tabulated "
+            "again each time; CARENE_CACHE_DIR names a folder to use instead")
+    if as_json:
+        typer.echo(f"note: {text}", err=True)
+    else:
+        notes([text])
 
 
 def figure(plot, name: str, *args):
@@ -124,10 +143,10 @@ def print_plan(plan, sheet=None) -> None:
         n_pro = int(in_block(sheet.table["change"], "prohaska").sum())
         n_cur = int(in_block(sheet.table["change"], "upright curve").sum())
         console.print(f"[bold]run sheet[/bold]: {len(sheet.table)} carriage runs "
-                      f"({d.runs} configurations + {n_ref} reference runs"
-                      + (f" + {n_pro} Prohaska runs" if n_pro else "")
-                      + (f" + {n_cur} upright-curve runs" if n_cur else "") + "), "
-                      f"{sheet.total_h:.1f} h over {sheet.days} days; "
+                      f"({_count(d.runs, 'configuration')} + {_count(n_ref, 'reference run')}"
+                      + (f" + {_count(n_pro, 'Prohaska run')}" if n_pro else "")
+                      + (f" + {_count(n_cur, 'upright-curve run')}" if n_cur else "") + "), "
+                      f"{sheet.total_h:.1f} h over {_count(sheet.days, 'day')}; "
                       f"{_count(c['ballast'], 'ballast change')}, "
                       f"{_count(c['attitude'], 'attitude change')}")
         console.print(f"ordering saves {sheet.saving_h:.1f} h against a random order "
@@ -143,7 +162,7 @@ def print_campaign_plan(cp, held: dict) -> None:
                       + ", ".join(f"{k} = {v:g}" for k, v in held.items()))
     for f in cp.friendly:
         console.print(f"tank-friendly alternative, more aberration for less tank time: "
-                      f"{f['plan']}: {f['total_h']:.1f} h over {f['days']} days, saving "
+                      f"{f['plan']}: {f['total_h']:.1f} h over {_count(f['days'], 'day')}, saving "
                       f"{f['saving_h']:.1f} h")
     notes(cp.notes)
 
@@ -161,9 +180,11 @@ def print_augment(cp) -> None:
 def print_tank(summary: dict, measured) -> None:
     """``carene tank``: the runs, days, water, bad runs, the ranges measured, the files."""
     t = summary["water_temp_C"]
-    console.print(f"tested {summary['runs']} runs over {summary['days']} days in "
+    console.print(f"tested {_count(summary['runs'], 'run')} over "
+                  f"{_count(summary['days'], 'day')} in "
                   f"{summary['water']} water at {min(t):.2f} to {max(t):.2f} °C; "
-                  f"{len(summary['bad_runs'])} bad runs slipped in (the truth file says which)")
+                  f"{_count(len(summary['bad_runs']), 'bad run')} slipped in (the truth file "
+                  "says which)")
     for name in ("drag_N", "side_force_N", "sinkage_mm"):
         col = measured[name]
         console.print(f"  {name:>14}: {col.min():9.3f} to {col.max():9.3f}")
@@ -189,7 +210,8 @@ def print_reduction(red, summary: dict, dsyhs, lambda_: float) -> None:
         console.print(f"  using the given 1 + k = {red.form_factor_given:g} instead")
     for h, r in red.by_heel.items():
         console.print(f"  heel {h:g}°: 1 + k = {r.form_factor:.4f} ± {r.form_factor_se:.4f} "
-                      f"({r.n_points} points{'; ' + '; '.join(r.warnings) if r.warnings else ''})")
+                      f"({_count(r.n_points, 'point')}"
+                      f"{'; ' + '; '.join(r.warnings) if r.warnings else ''})")
     if dsyhs is not None:
         t = Table(title="upright Rr/(rho g V) x 1000, DSYHS convention, beside Keuning & "
                         "Katgert 2008")
@@ -270,8 +292,9 @@ def print_fit(hull, strata: dict | None = None) -> None:
     degree, p, order = hull.order3_degree, hull.parameters, hull.order_asked
     smooth = (f" (order-3 tables of degree {degree}: {p} parameters)"
               if degree and order >= 3 else "")
-    console.print(f"fitted {len(hull.models)} responses on {len(hull.runs)} runs "
-                  f"({hull.configurations} configurations), order {order}{smooth}, "
+    console.print(f"fitted {_count(len(hull.models), 'response')} on "
+                  f"{_count(len(hull.runs), 'run')} "
+                  f"({_count(hull.configurations, 'configuration')}), order {order}{smooth}, "
                   f"{hull.scale} scale")
     if hull.physics is not None and hull.physics.form_factor is not None:
         ph = hull.physics
@@ -282,11 +305,12 @@ def print_fit(hull, strata: dict | None = None) -> None:
         shares = sorted(m.variance_shares().items(), key=lambda kv: -kv[1])[:5]
         console.print("  largest effects: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in shares))
         if m.aliased:
-            console.print(f"  [yellow]aliased[/yellow] ({len(m.aliased)} terms, minimum-norm "
+            console.print(f"  [yellow]aliased[/yellow] ({_count(len(m.aliased), 'term')}, minimum-norm "
                           f"split): {', '.join(m.aliased[:8])}{' …' if len(m.aliased) > 8 else ''}")
     if hull.upright_curve:
         uc = hull.upright_curve
-        console.print(f"upright curve: {len(uc['speed_mps'])} speeds ({uc['runs']} unflagged runs) "
+        console.print(f"upright curve: {_count(len(uc['speed_mps']), 'speed')} "
+                      f"({_count(uc['runs'], 'unflagged run')}) "
                       "stored with the fit; the VPP takes the upright CT's shape between the "
                       "speed levels from it, and weighs it against the model at the levels")
     for col, st in (strata or {}).items():
@@ -312,15 +336,24 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
     for m in summary["hull_mismatch"]:
         console.print(f"  [yellow]warning[/yellow]: {m} (sailed anyway: --allow-mismatch)")
     if filled:
-        console.print(f"  [yellow]{filled} points did not converge[/yellow]: the routing files "
+        console.print(f"  [yellow]{_count(filled, 'point')} did not converge[/yellow]: the "
+                      "routing files "
                       "hold them interpolated along TWA (the CSV keeps them empty)")
     notes(summary["notes"], "  ")
     for r in polar[~polar["converged"]].itertuples():
         console.print(f"  [yellow]not converged[/yellow]: TWS {r.tws_kn:g} kn, TWA "
                       f"{r.twa_deg:g}°: {r.status}")
     if summary["outside_tested_box"]:
-        console.print(f"  [yellow]{summary['outside_tested_box']} points sail outside the box the "
-                      "hull was tested in[/yellow] (extrapolated; column outside_tested_box)")
+        n = summary["outside_tested_box"]
+        console.print(f"  [yellow]{_count(n, 'point')} {'sails' if n == 1 else 'sail'} outside "
+                      "the box the hull was tested in[/yellow] (extrapolated; column "
+                      "outside_tested_box)")
+    bound = summary.get("at_table_bound") or []
+    if bound:
+        console.print(f"  [yellow]{_count(len(bound), 'point')} "
+                      f"{'sits' if len(bound) == 1 else 'sit'} at a bound of the hull "
+                      "table[/yellow] (held at its edge; column at_table_bound): "
+                      + _bound_places(bound))
     table = Table(title="best VMG")
     for col in ("TWS kn", "upwind TWA", "VMG kn", "speed kn", "downwind TWA", "VMG kn ",
                 "speed kn "):
@@ -332,11 +365,28 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
     console.print(table)
 
 
+def _bound_places(points) -> str:
+    """``leeway 12° at TWA 30° (TWS 8, 10 kn); ...``: the points at a bound of the hull
+    table (:func:`carene.sim.summaries.table_bound_points`), by bound and TWA."""
+    groups: dict = {}
+    for p in points:
+        groups.setdefault((p["bound"], p["twa_deg"]), []).append(p["tws_kn"])
+    return "; ".join(f"{b} at TWA {twa:g}° (TWS {', '.join(f'{t:g}' for t in tws)} kn)"
+                     for (b, twa), tws in groups.items())
+
+
 def print_sweep(summary: dict, bootstrap: int) -> None:
-    console.print(f"{summary['jobs']} polars, {summary['converged']} of {summary['points']} "
-                  f"points converged")
+    """``carene sweep``: jobs and points converged, the hulls sailed though not tested for
+    their boat, the replicas' spread."""
+    console.print(f"{_count(summary['jobs'], 'polar')}, {summary['converged']} of "
+                  f"{_count(summary['points'], 'point')} converged")
+    for m in summary.get("hull_mismatch", []):
+        for p in m["problems"]:
+            console.print(f"  [yellow]warning[/yellow]: {m['boat']} on {m['hull']}: {p} "
+                          "(sailed anyway: --allow-mismatch)")
     if bootstrap:
-        console.print(f"the {bootstrap} replicas' boat speed: standard deviation "
+        whose = "replica's" if bootstrap == 1 else "replicas'"
+        console.print(f"the {bootstrap} {whose} boat speed: standard deviation "
                       f"{summary['speed_sd_kn']['median']:.3f} kn at the median point, "
                       f"{summary['speed_sd_kn']['max']:.3f} kn at worst")
 
@@ -350,7 +400,8 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
 
     metric, target, seeds = summary["metric"], summary["target"], summary["seeds"]
     notes([escape(summary["caveat"]), *(escape(n) for n in summary["notes"])])
-    t = Table(title=f"rehearsal: medians over {seeds} seeds (spread: lowest to highest seed)")
+    t = Table(title=f"rehearsal: medians over {_count(seeds, 'seed')} (spread: lowest to "
+                    "highest seed)")
     cols = [("plan", "plan"), ("truth", "truth"), ("hours", "h"), ("days", "days"),
             ("heldout_ct_mean %", "held-out CT %"), ("ct_ship cv %", "CV CT %")]
     if with_polar:
@@ -378,7 +429,8 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
         console.print(f"no plan reaches {what} <= {target:g} % on the campaign's hull")
     else:
         console.print(f"[bold]pick[/bold] for {what} <= {target:g} %: "
-                      f"{picked['plan']}: {picked['hours']:.1f} h over {picked['days']:.0f} days")
+                      f"{picked['plan']}: {picked['hours']:.1f} h over "
+                      f"{_count(round(picked['days']), 'day')}")
 
 
 # -------------------------------------------------------------------------------------- simulate
@@ -393,8 +445,11 @@ def print_race(summary: dict, boat_name: str) -> None:
                   f"start, [bold]{s['final_lead_m']:.1f} m[/bold] after {s['end_time_s']:g} s "
                   f"(gain {s['gain_m']:+.1f} m; interaction: {s['interaction']})")
     if s["outside_hull_model_samples"]:
-        console.print(f"  [yellow]{s['outside_hull_model_samples']} samples outside the "
-                      "hull model's box[/yellow] (clamped; column outside_hull_model)")
+        # the VPP's words for the same bound (print_polar): held at the table's edge
+        n = s["outside_hull_model_samples"]
+        console.print(f"  [yellow]{_count(n, 'sample')} {'sails' if n == 1 else 'sail'} beyond a "
+                      "bound of the hull table[/yellow] (held at its edge; column "
+                      "outside_hull_model)")
     console.print(f"sailed in {s['wall_time_s']:.2f} s: {s['real_time_factor']:.0f} times "
                   "real time")
 
