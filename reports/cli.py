@@ -291,8 +291,9 @@ def vpp(
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ):
     """Predict how the boat sails: for each true wind speed and angle, the steady state where
-    the sails balance the Delft hull (speed, heel, leeway, rudder, reef, flat, crew), with each
-    point's convergence status; the best upwind and downwind VMG per wind speed."""
+    the sails balance the hull (the boat's Delft hull, or the fitted hull given with --hull):
+    speed, heel, leeway, rudder, reef, flat, crew and trim, with each point's convergence
+    status; the best upwind and downwind VMG per wind speed."""
     from carene.reports.exports import POLAR_FORMATS, write_polar_file
     from carene.sim.vpp import VPP, best_vmg
 
@@ -316,7 +317,9 @@ def vpp(
     meta = artefact_text("vpp", {"boat": boat_toml, "hull": hull_json},
                          {"boat_name": boat.name, "tws_kn": list(tws_kn),
                           "twa_deg": list(twa_deg), "converged": int(polar["converged"].sum()),
-                          "points": int(len(polar))}) if out is not None else None
+                          "points": int(len(polar)),
+                          # the solved beat and run, which the report shows (not the grid's)
+                          "best_vmg": best.to_dict(orient="records")}) if out is not None else None
     write([(out, to_csv(polar) if out is not None else None), (meta_out, meta),
            *[(pf, texts[0]) for pf, texts in zip(polar_files, exported)],
            (plot, figure(plot, "polar_diagram", polar))], force, inputs=[boat_toml, hull_json])
