@@ -96,15 +96,19 @@ class NewtonKKT:
         derivatives of spline tables cost CasADi a second to build, and the difference quotient
         (error about the step) only slows the quadratic convergence at the last digits; the
         answer is checked on the exact ``g`` and ``J`` alone, the reduced Hessian's sign apart.
+    jacobian : casadi.Function, optional
+        ``(x, p) -> (g, dg/dx)`` (dense), where the caller has a faster one than CasADi's
+        Jacobian of ``g``: it must be the same function (its answer is what is verified).
     """
 
-    def __init__(self, x, p, g, c, hessian_step: float = 1e-6):
+    def __init__(self, x, p, g, c, hessian_step: float = 1e-6, jacobian=None):
         import casadi as ca
 
         self.n, self.m = x.numel(), g.numel()
         self.c = np.asarray(c, float)
         self._x, self._p = x, p
-        self._gj = ca.Function("kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
+        self._gj = jacobian if jacobian is not None else ca.Function(
+            "kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
         self._h = float(hessian_step)
         self._steps, self._layouts = {}, {}
         #: why the last solve was rejected ("converged" if it was not)

@@ -709,6 +709,28 @@ def _hull_inputs(x):
     return ca.vertcat(x[0], x[1], x[2], x[3], x[7])
 
 
+def _balances_with_jacobian(balances, hull):
+    """The balances and their Jacobian, ``(x, p) -> (g, dg/dx)``, as one SX graph: the
+    balances' own derivatives inline and the hull table's value and given Jacobian as two call
+    nodes, multiplied out inline. The same arithmetic as CasADi's Jacobian of the MX graph (the
+    same numbers to the bit, ``tests/test_kkt.py``) in 19 us instead of 25 (the MX graph's
+    instructions cost more than its splines' value): the Newton-KKT path's evaluation."""
+    import casadi as ca
+
+    x, p = ca.SX.sym("x", N_UNKNOWNS), ca.SX.sym("p", 2)
+    hull_in = _hull_inputs(x)
+    h = hull.function.call([hull_in], False, True)[0]
+    g = balances.call([x, p, h], True, False)[0]
+    # the balances' own Jacobian function (the one CasADi's Jacobian of the MX graph calls)
+    jx, _, jh = balances.jacobian().call([x, p, h, ca.SX(N_BALANCES, 1)], True, False)
+    dh = hull.function.jacobian().call([hull_in, ca.SX(5, 1)], False, True)[0]
+    # the hull's inputs are the unknowns 0-3 and 7 (speed, heel, leeway, rudder, trim)
+    select = np.zeros((5, N_UNKNOWNS))
+    select[np.arange(5), [0, 1, 2, 3, 7]] = 1.0
+    jac = jx + ca.mtimes(ca.mtimes(jh, dh), ca.DM(select))
+    return ca.Function("vpp_balances_jacobian", [x, p], [g, ca.densify(jac)])
+
+
 class VPP:
     """Steady sailing equilibria of a boat (see the module notes).
 
@@ -873,7 +895,8 @@ class VPP:
         if self._kkt is None:
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
-            self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
+            self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c,
+                                  jacobian=_balances_with_jacobian(self._balances, self.hull))
             # the bounds converted once, as the SQP's are
             self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
         lbx, ubx = self._kkt_bounds

@@ -90,3 +90,24 @@ def test_vpp_falls_back_to_sqp_on_a_wrong_guess(vpp):
     # from the right guess, Newton's answer is SQP's
     xr, okr, status, _ = vpp._warm(tws, twa, x, x)
     assert okr and status == "Newton-KKT: converged" and np.abs(xr - x).max() < 1e-6
+
+
+def test_vpp_balances_jacobian_is_casadis_to_the_bit(vpp):
+    # The Newton path's Jacobian (one SX graph, the hull table's given Jacobian a call node)
+    # against CasADi's Jacobian of the NLP's own MX graph, at points across the box (both
+    # sail sets): the same numbers, bit for bit, and the same balances.
+    from carene.sim.vpp import _balances_with_jacobian
+
+    rng = np.random.default_rng(3)
+    lo, hi = np.array(vpp.lbx), np.array(vpp.ubx)
+    for v in (vpp, vpp.for_sails("main+spinnaker")):
+        x, p, g = v._nlp["x"], v._nlp["p"], v._nlp["g"]
+        reference = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)])
+        fast = _balances_with_jacobian(v._balances, v.hull)
+        for _ in range(6):
+            xs = lo + rng.uniform(0.05, 0.95, lo.size) * (hi - lo)
+            ps = [rng.uniform(2.0, 10.0), np.radians(rng.uniform(30.0, 180.0))]
+            ref, got = reference(xs, ps), fast(xs, ps)
+            assert np.array_equal(np.array(got[0]), np.array(ref[0]))
+            assert np.array_equal(np.array(got[1]), np.array(ref[1]))
+            assert np.abs(np.array(got[1])).max() > 0.0
