@@ -109,6 +109,14 @@ class NewtonKKT:
         self._x, self._p = x, p
         self._gj = jacobian if jacobian is not None else ca.Function(
             "kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
+        # the Hessian's difference columns need J alone: an SX Jacobian's own graph without
+        # what only g needs (in the VPP the hull table's value, 4 us of 19)
+        if self._gj.is_a("SXFunction"):
+            xs, ps = self._gj.sx_in()
+            self._j = ca.Function("kkt_j", [xs, ps], [self._gj(xs, ps)[1]])
+        else:
+            xs, ps = ca.MX.sym("x", self.n), ca.MX.sym("p", p.numel())
+            self._j = ca.Function("kkt_j", [xs, ps], [self._gj(xs, ps)[1]])
         self._h = float(hessian_step)
         self._steps, self._layouts = {}, {}
         #: why the last solve was rejected ("converged" if it was not)
@@ -145,7 +153,7 @@ class NewtonKKT:
                 cols = []
                 for j in range(k):
                     eps = self._h / ca.fmax(1.0, ca.mmax(ca.fabs(z[:, j])))
-                    cols.append((ca.mtimes(self._gj(x + eps * z[:, j], p)[1].T, lam) - jtl) / eps)
+                    cols.append((ca.mtimes(self._j(x + eps * z[:, j], p).T, lam) - jtl) / eps)
                 hz = ca.horzcat(*cols)
                 hzz = ca.mtimes(z.T, hz)
                 step = step + ca.mtimes(z, ca.solve(hzz, -(reduced + ca.mtimes(hz.T, step))))
