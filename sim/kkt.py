@@ -72,10 +72,12 @@ class KKTResult:
 def active_set(x, lbx, ubx, tol: float = 1e-6) -> np.ndarray:
     """The bounds ``x`` sits at: -1 at the lower, +1 at the upper, 0 free (within ``tol``
     times the bound's size, at least 1)."""
-    x, lbx, ubx = (np.asarray(v, float) for v in (x, lbx, ubx))
-    up = np.abs(x - ubx) < tol * np.maximum(1.0, np.abs(ubx))
-    lo = np.abs(x - lbx) < tol * np.maximum(1.0, np.abs(lbx))
-    return np.where(up, 1, np.where(lo, -1, 0))
+    # element by element in Python floats: for a few unknowns, half numpy's time (the same
+    # comparisons)
+    x, lbx, ubx = (np.asarray(v, float).tolist() for v in (x, lbx, ubx))
+    return np.array([1 if abs(v - hi) < tol * max(1.0, abs(hi))
+                     else -1 if abs(v - lo) < tol * max(1.0, abs(lo)) else 0
+                     for v, lo, hi in zip(x, lbx, ubx)], int)
 
 
 class NewtonKKT:
