@@ -761,13 +761,16 @@ def _balances_with_jacobian(balances, hull):
     h = hull(hull_in)
     g = balances.call([x, p, h], True, False)[0]
     # the balances' own Jacobian function (the one CasADi's Jacobian of the MX graph calls)
-    jx, _, jh = balances.jacobian().call([x, p, h, ca.SX(N_BALANCES, 1)], True, False)
+    jx, jp, jh = balances.jacobian().call([x, p, h, ca.SX(N_BALANCES, 1)], True, False)
     dh = _hull_jacobian(hull, hull_in)
     # the hull's inputs are the unknowns 0-3 and 7 (speed, heel, leeway, rudder, trim)
     select = np.zeros((5, N_UNKNOWNS))
     select[np.arange(5), [0, 1, 2, 3, 7]] = 1.0
     jac = jx + ca.mtimes(ca.mtimes(jh, dh), ca.DM(select))
-    return ca.Function("vpp_balances_jacobian", [x, p], [g, ca.densify(jac)])
+    return (ca.Function("vpp_balances_jacobian", [x, p], [g, ca.densify(jac)]),
+            # the solvers' custom Jacobian of the balances (x, p, g) -> (dg/dx, dg/dp)
+            ca.Function("jac_vpp_balances", [x, p, ca.SX.sym("g", N_BALANCES)],
+                        [ca.densify(jac), ca.densify(jp)]))
 
 
 class VPP:
@@ -828,7 +831,12 @@ class VPP:
         self._aero = ca.Function("aero", [x, p], [ca.vertcat(aero["awa"], aero["aws"])])
         self._balances, self._vmg_solvers = balances, {}
         xm, pm = ca.MX.sym("x", N_UNKNOWNS), ca.MX.sym("p", 2)
-        g = balances(xm, pm, hull.function(_hull_inputs(xm)))
+        self._gj, jac = _balances_with_jacobian(balances, hull)
+        xi, pi = ca.MX.sym("x", N_UNKNOWNS), ca.MX.sym("p", 2)
+        # a call node of its own (on its own symbols: called on them, CasADi inlines it),
+        # whose Jacobian is the one given
+        g = ca.Function("vpp_balances", [xi, pi], [balances(xi, pi, hull.function(_hull_inputs(xi)))],
+                        {"custom_jacobian": jac, "jac_penalty": 0})(xm, pm)
         self._nlp = {"x": xm, "p": pm, "f": -xm[0], "g": g}
         # SQP (CasADi's sqpmethod, qrqp subproblems, BFGS Hessian) first: a point costs well
         # under a millisecond of overhead; IPOPT, slower to build and to call, is the
@@ -935,7 +943,7 @@ class VPP:
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
             self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c,
-                                  jacobian=_balances_with_jacobian(self._balances, self.hull))
+                                  jacobian=self._gj)
             # the bounds converted once, as the SQP's are
             self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
         lbx, ubx = self._kkt_bounds

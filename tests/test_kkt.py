@@ -93,21 +93,30 @@ def test_vpp_falls_back_to_sqp_on_a_wrong_guess(vpp):
 
 
 def test_vpp_balances_jacobian_is_casadis_to_the_bit(vpp):
-    # The Newton path's Jacobian (one SX graph, the hull table's given Jacobian a call node)
-    # against CasADi's Jacobian of the NLP's own MX graph, at points across the box (both
-    # sail sets): the same numbers, bit for bit, and the same balances.
-    from carene.sim.vpp import _balances_with_jacobian
+    # The balances' Jacobian as one SX graph (the hull's derivative splines call nodes), the
+    # Newton path's and, given to CasADi, the solvers', against CasADi's Jacobian of the
+    # balances' plain MX graph, at points across the box (both sail sets): the same numbers,
+    # bit for bit, and the same balances.
+    from carene.sim.vpp import _balances_with_jacobian, _hull_inputs
 
     rng = np.random.default_rng(3)
     lo, hi = np.array(vpp.lbx), np.array(vpp.ubx)
     for v in (vpp, vpp.for_sails("main+spinnaker")):
-        x, p, g = v._nlp["x"], v._nlp["p"], v._nlp["g"]
-        reference = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)])
-        fast = _balances_with_jacobian(v._balances, v.hull)
+        x, p = ca.MX.sym("x", 8), ca.MX.sym("p", 2)
+        g = v._balances(x, p, v.hull.function(_hull_inputs(x)))
+        reference = ca.Function("gj", [x, p], [g, ca.jacobian(g, x), ca.jacobian(g, p)])
+        fast, given = _balances_with_jacobian(v._balances, v.hull)
+        solver = ca.Function("nlp_jac", [v._nlp["x"], v._nlp["p"]],
+                             [v._nlp["g"], ca.jacobian(v._nlp["g"], v._nlp["x"])])
         for _ in range(6):
             xs = lo + rng.uniform(0.05, 0.95, lo.size) * (hi - lo)
             ps = [rng.uniform(2.0, 10.0), np.radians(rng.uniform(30.0, 180.0))]
-            ref, got = reference(xs, ps), fast(xs, ps)
-            assert np.array_equal(np.array(got[0]), np.array(ref[0]))
-            assert np.array_equal(np.array(got[1]), np.array(ref[1]))
+            ref, got, nlp = reference(xs, ps), fast(xs, ps), solver(xs, ps)
+            jx, jp = given(xs, ps, ref[0])
+            for a, b in ((got[0], ref[0]), (got[1], ref[1]), (nlp[0], ref[0]), (nlp[1], ref[1]),
+                         (jx, ref[1]), (jp, ref[2])):
+                assert np.array_equal(np.array(a), np.array(b))
             assert np.abs(np.array(got[1])).max() > 0.0
+    # the hull table's derivative splines called directly, not its function's Jacobian
+    assert sorted(fast.get_function()) == sorted(
+        [f"hull_{t}table{d}" for t in ("", "trim_") for d in ("", "_d0", "_d1", "_d2", "_d3")])
