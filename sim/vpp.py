@@ -832,10 +832,10 @@ class VPP:
         self._balances, self._vmg_solvers = balances, {}
         xm, pm = ca.MX.sym("x", N_UNKNOWNS), ca.MX.sym("p", 2)
         self._gj, jac = _balances_with_jacobian(balances, hull)
-        xi, pi = ca.MX.sym("x", N_UNKNOWNS), ca.MX.sym("p", 2)
-        # a call node of its own (on its own symbols: called on them, CasADi inlines it),
+        # the balances a call node of their own (SX, the hull's splines call nodes in it),
         # whose Jacobian is the one given
-        g = ca.Function("vpp_balances", [xi, pi], [balances(xi, pi, hull.function(_hull_inputs(xi)))],
+        xs, ps = self._gj.sx_in()
+        g = ca.Function("vpp_balances", [xs, ps], [self._gj(xs, ps)[0]],
                         {"custom_jacobian": jac, "jac_penalty": 0})(xm, pm)
         self._nlp = {"x": xm, "p": pm, "f": -xm[0], "g": g}
         # SQP (CasADi's sqpmethod, qrqp subproblems, BFGS Hessian) first: a point costs well
