@@ -108,6 +108,7 @@ class NewtonKKT:
 
         self.n, self.m = x.numel(), g.numel()
         self.c = np.asarray(c, float)
+        self._c_size = max(float(np.max(np.abs(self.c))), 1e-300)
         self._x, self._p = x, p
         self._gj = jacobian if jacobian is not None else ca.Function(
             "kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
@@ -187,10 +188,6 @@ class NewtonKKT:
             self._steps[k] = [buf, run, args, res, None]
         return self._steps[k]
 
-    def _reject(self, res: KKTResult, reason: str) -> KKTResult:
-        self.last_reason = reason
-        return KKTResult(res.x, res.lam_g, res.lam_x, res.g, res.iterations, False, reason)
-
     def _layout(self, active, nonbasic_order, lbx, ubx, margin):
         """What an active set fixes, once for each: (k, the free unknowns, those at their
         upper and lower bounds, the inputs of the step's function from ``P_B^T`` on: the basic
@@ -253,7 +250,7 @@ class NewtonKKT:
             The smallest bound multiplier accepted (times the size of ``c``): a smaller one is
             a degenerate bound, whose other side the guess cannot tell.
         """
-        n, m, c = self.n, self.m, self.c
+        n, m = self.n, self.m
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         active = np.asarray(active, int)
         nonbasic_order = None if nonbasic_order is None else tuple(nonbasic_order)
@@ -275,16 +272,17 @@ class NewtonKKT:
             entry[4] = inputs
         it = 0
         reason = None
+        ret, inf = buf.ret, np.inf
+        xa[:] = x                       # the iterate, updated in place
         while True:
-            xa[:] = x
             run()
             gmax, rmax, excess, inside, held, cond = diag.tolist()
-            if buf.ret() != 0:
+            if ret() != 0:
                 reason = "singular basis or reduced Hessian"
                 break
             if gmax <= tol_g and rmax <= tol_stationarity:
                 break
-            if not (gmax < np.inf and rmax < np.inf):
+            if not (gmax < inf and rmax < inf):
                 reason = "not finite"
                 break
             if it >= max_iter:
@@ -293,22 +291,24 @@ class NewtonKKT:
             if excess > 0.0:            # far outside the box (a table's edge): not coming back
                 reason = "left the bounds"
                 break
-            x = x + step
+            xa += step
             it += 1
         self.counts["steps"] += it
-        res = KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, False, reason or "converged")
-        self.last_reason = res.reason
-        if reason is not None:
-            return res
-        if not inside >= 0.0:
-            return self._reject(res, "a free unknown at or beyond its bound")
-        if not held >= min_multiplier * max(np.max(np.abs(c)), 1e-300):
-            return self._reject(res, "a bound's multiplier of the wrong sign (or zero)")
-        # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null space)
-        if not cond <= 1e10:
-            return self._reject(res, "an ill-conditioned basis")
-        if k and not (hzz[0, 0] > 0.0 if k == 1 else
-                      np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() > 0.0):
-            return self._reject(res, "reduced Hessian not positive definite")
-        self.counts["accepted"] += 1
-        return KKTResult(x, res.lam_g, res.lam_x, res.g, it, True, "converged")
+        x = xa.copy()
+        if reason is None:
+            if not inside >= 0.0:
+                reason = "a free unknown at or beyond its bound"
+            elif not held >= min_multiplier * self._c_size:
+                reason = "a bound's multiplier of the wrong sign (or zero)"
+            # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null
+            # space)
+            elif not cond <= 1e10:
+                reason = "an ill-conditioned basis"
+            elif k and not (hzz[0, 0] > 0.0 if k == 1 else
+                            np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() > 0.0):
+                reason = "reduced Hessian not positive definite"
+        self.last_reason = reason or "converged"
+        if reason is None:
+            self.counts["accepted"] += 1
+        return KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, reason is None,
+                         self.last_reason)
