@@ -863,7 +863,8 @@ class VPP:
 
     def _limits(self, x) -> tuple:
         """Which of heel, reef, flat and crew sit at their limits (the branch a point is on)."""
-        return (self._heel_bound(x) == 1,) + tuple(abs(x[i] - 1.0) < 1e-6 for i in (4, 5, 6))
+        return (abs(x[1] - self.ubx[1]) < 1e-6, abs(x[4] - 1.0) < 1e-6, abs(x[5] - 1.0) < 1e-6,
+                abs(x[6] - 1.0) < 1e-6)
 
     def _branch_may_change(self, a, b) -> bool:
         return abs(b[0] - a[0]) > 0.1 * max(a[0], 1e-6) or self._limits(a) != self._limits(b)
