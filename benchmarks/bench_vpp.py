@@ -7,9 +7,9 @@ python-vpp a point or more), and how the polar's time grows with its points.
 
 Run: python benchmarks/bench_vpp.py [--pvpp-tws N] [--before REV]   (python-vpp on the first N
 wind speeds of its example grid, default 3, to keep the run short; its time per point is what
-is compared. With --before, the polar of git revision REV's sim/vpp.py alternates with
-today's in the same process, seven times each, on the same hull table: their medians, and
-their speeds compared point by point)
+is compared. With --before, the polar of git revision REV's sim/vpp.py (and its sim/kkt.py)
+alternates with today's in the same process, seven times each, on the same hull table: their
+medians, and their speeds compared point by point)
 """
 
 from __future__ import annotations
@@ -102,27 +102,40 @@ def before_and_after(rev: str, repeats: int = 7):
     speed differences in kn, whether the sails per point are the same)."""
     import carene.sim.vpp as today
 
-    source = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:sim/vpp.py"],
-                            capture_output=True, text=True, check=True).stdout
-    with tempfile.TemporaryDirectory() as d:
-        path = Path(d) / "vpp_before.py"
-        path.write_text(source)
-        spec = importlib.util.spec_from_file_location("carene.sim._vpp_before", path)
-        before = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = before
-        spec.loader.exec_module(before)
+    def load(name):
+        """``rev``'s sim/NAME.py as a module of its own (None where it has none), its
+        Newton-KKT module ``rev``'s too."""
+        shown = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:sim/{name}.py"],
+                               capture_output=True, text=True)
+        if shown.returncode != 0:
+            return None
+        source = shown.stdout.replace("from .kkt import", "from carene.sim._kkt_before import")
+        with tempfile.TemporaryDirectory() as d:
+            path = Path(d) / f"{name}_before.py"
+            path.write_text(source)
+            spec = importlib.util.spec_from_file_location(f"carene.sim._{name}_before", path)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = module
+            spec.loader.exec_module(module)
+        return module
+
+    load("kkt")
+    before = load("vpp")
     boat = read_boat(ROOT / "data" / "boat.toml")
     table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
     tws, twa = list(np.arange(4.0, 22.0, 2.0)), list(np.linspace(30.0, 180.0, 31))
     vpps = [before.VPP(boat, table), today.VPP(boat, table)]
     polars = [v.polar(tws, twa) for v in vpps]
-    times = [[], []]
+    times, cpu = [[], []], [[], []]
     for _ in range(repeats):
-        for v, t in zip(vpps, times):
+        for v, t, c in zip(vpps, times, cpu):
+            c0 = time.process_time()
             t.append(timed(lambda v=v: v.polar(tws, twa), 1)[1])
+            c.append(time.process_time() - c0)
     diff = polars[1]["speed_kn"].to_numpy() - polars[0]["speed_kn"].to_numpy()
     same_sails = bool((polars[0]["sails"] == polars[1]["sails"]).all())
-    return [float(np.median(t)) for t in times], diff, same_sails
+    return ([float(np.median(t)) for t in times], [float(np.median(c)) for c in cpu], diff,
+            same_sails)
 
 
 def python_vpp_points(n_tws: int):
@@ -192,13 +205,15 @@ def main() -> None:
         print(f"    {m:5d} points: {dt:7.3f} s, {1e3 * dt / m:.2f} ms a point")
     compared = None
     if args.before:
-        (t_before, t_after), diff, same_sails = before_and_after(args.before)
+        (t_before, t_after), (c_before, c_after), diff, same_sails = before_and_after(args.before)
         big = np.abs(diff) > 1e-6
         print(f"the default polar by {args.before}'s VPP against today's, alternated, medians of "
-              f"seven: {t_before:.3f} s and {t_after:.3f} s ({t_before / t_after:.1f}x); "
+              f"seven: {t_before:.3f} s and {t_after:.3f} s wall ({t_before / t_after:.2f}x), "
+              f"{c_before:.3f} s and {c_after:.3f} s CPU ({c_before / c_after:.2f}x); "
               f"speeds: {int(big.sum())} of {len(diff)} points more than 1e-6 kn apart "
               f"(at most {np.abs(diff).max():.2g} kn, today faster by up to {max(diff.max(), 0):.2g} kn), "
-              f"the rest within {np.abs(diff[~big]).max():.1g} kn; sails per point "
+              f"the rest within {np.abs(diff[~big]).max() if (~big).any() else 0.0:.1g} kn; "
+              f"sails per point "
               f"{'the same' if same_sails else 'NOT the same'}  [{load_average()}]")
         compared = t_before, t_after
     res = python_vpp_points(args.pvpp_tws)
