@@ -120,3 +120,20 @@ def test_vpp_balances_jacobian_is_casadis_to_the_bit(vpp):
     # the hull table's derivative splines called directly, not its function's Jacobian
     assert sorted(fast.get_function()) == sorted(
         [f"hull_{t}table{d}" for t in ("", "trim_") for d in ("", "_d0", "_d1", "_d2", "_d3")])
+
+
+def test_balances_jacobian_of_a_table_without_its_splines(vpp):
+    # A hull table known only by its function (no spline parts): its Jacobian is the
+    # function's own, one call; the same numbers, to the bit, as CasADi's of the MX graph.
+    from carene.sim.vpp import HullTable, _balances_with_jacobian, _hull_inputs
+
+    plain = HullTable(vpp.hull.function, vpp.hull.box)
+    fast, given = _balances_with_jacobian(vpp._balances, plain)
+    assert fast.get_function() == ["hull_hull", "jac_hull_hull"]
+    x, p = ca.MX.sym("x", 8), ca.MX.sym("p", 2)
+    g = vpp._balances(x, p, vpp.hull.function(_hull_inputs(x)))
+    reference = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)])
+    xs = np.array([3.0, 12.0, 3.0, 1.0, 0.9, 0.8, 1.0, -0.5])
+    ps = [5.0, np.radians(50.0)]
+    for a, b in zip(fast(xs, ps), reference(xs, ps)):
+        assert np.array_equal(np.array(a), np.array(b))
