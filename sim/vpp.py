@@ -797,9 +797,10 @@ class VPP:
         self._kite = None
         s = boat.sails
         # The sails and the righting moment are scalar expressions (SX) of the unknowns and
-        # of the hull's four forces; the hull table joins them in an MX graph, so that each
-        # Jacobian calls the table's own derivative once (as a call node inside SX it was
-        # differentiated direction by direction: over half of a point's time).
+        # of the hull's four forces; the hull table joins them as call nodes, and the
+        # Jacobian is given (_balances_with_jacobian: the table's derivative splines called
+        # once each; left to CasADi, a call node inside SX was differentiated direction by
+        # direction, over half of a point's time, and the MX graph cost 25 us against 17).
         x = ca.SX.sym("x", N_UNKNOWNS)  # V, heel, leeway, rudder (deg), reef, flat, crew (0..1), trim (deg)
         p = ca.SX.sym("p", 2)       # TWS (m/s), TWA (rad)
         hyd = ca.SX.sym("hull", 5)  # drag, side force, heel, yaw and pitch moments of the hull
