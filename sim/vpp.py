@@ -709,70 +709,6 @@ def _hull_inputs(x):
     return ca.vertcat(x[0], x[1], x[2], x[3], x[7])
 
 
-def _hull_jacobian(hull, hull_in):
-    """The hull table's Jacobian (5 x 5, its forces by its inputs) at ``hull_in`` (SX), from
-    its splines' derivative functions called directly (:func:`table_from_splines`: the main
-    table over speed, heel, leeway and rudder, the trim table's increments over speed, heel,
-    leeway and trim, each spline's Jacobian given as its four derivative splines), the
-    columns of the two tables summed as CasADi's Jacobian of the table's function sums them.
-    A table of another make: its function's Jacobian, as one call."""
-    import casadi as ca
-
-    f = hull.function
-    given = {}
-    for k in range(f.n_instructions()):
-        if f.instruction_id(k) == ca.OP_CALL:
-            fn = f.instruction_MX(k).which_function()
-            given[fn.name()] = fn
-    main, trim = (tuple(hull.parts) + (None, None))[:2]
-    tables = [(main, hull_in[:4], (0, 1, 2, 3))] if main is not None else []
-    if trim is not None:
-        tables.append((trim, _trim_inputs(hull_in), (0, 1, 2, 4)))
-    columns = [None] * 5
-    for spline, inputs, where in tables:
-        jac = given[f"{spline.name()}_given"].jacobian() if f"{spline.name()}_given" in given \
-            else None
-        calls = {} if jac is None else {
-            jac.instruction_MX(i).which_function().name(): jac.instruction_MX(i).which_function()
-            for i in range(jac.n_instructions()) if jac.instruction_id(i) == ca.OP_CALL}
-        names = [f"{spline.name()}_d{i}" for i in range(4)]
-        if len(calls) != 4 or any(n not in calls for n in names):
-            break
-        for name, col in zip(names, where):
-            d = calls[name].call([inputs], False, True)[0]
-            columns[col] = d if columns[col] is None else columns[col] + d
-    else:
-        if tables and all(c is not None for c in columns):
-            return ca.horzcat(*columns)
-    return f.jacobian().call([hull_in, ca.SX(5, 1)], False, True)[0]
-
-
-def _balances_with_jacobian(balances, hull):
-    """The balances and their Jacobian, ``(x, p) -> (g, dg/dx)``, as one SX graph: the
-    balances' own derivatives inline and the hull table's value and derivative splines as call
-    nodes (:func:`_hull_jacobian`), multiplied out inline. The same arithmetic as CasADi's
-    Jacobian of the MX graph (the same numbers to the bit, ``tests/test_kkt.py``) in 15 us
-    instead of 25 (the MX graph's instructions cost more than its splines' value): the
-    Newton-KKT path's evaluation."""
-    import casadi as ca
-
-    x, p = ca.SX.sym("x", N_UNKNOWNS), ca.SX.sym("p", 2)
-    hull_in = _hull_inputs(x)
-    h = hull(hull_in)
-    g = balances.call([x, p, h], True, False)[0]
-    # the balances' own Jacobian function (the one CasADi's Jacobian of the MX graph calls)
-    jx, jp, jh = balances.jacobian().call([x, p, h, ca.SX(N_BALANCES, 1)], True, False)
-    dh = _hull_jacobian(hull, hull_in)
-    # the hull's inputs are the unknowns 0-3 and 7 (speed, heel, leeway, rudder, trim)
-    select = np.zeros((5, N_UNKNOWNS))
-    select[np.arange(5), [0, 1, 2, 3, 7]] = 1.0
-    jac = jx + ca.mtimes(ca.mtimes(jh, dh), ca.DM(select))
-    return (ca.Function("vpp_balances_jacobian", [x, p], [g, ca.densify(jac)]),
-            # the solvers' custom Jacobian of the balances (x, p, g) -> (dg/dx, dg/dp)
-            ca.Function("jac_vpp_balances", [x, p, ca.SX.sym("g", N_BALANCES)],
-                        [ca.densify(jac), ca.densify(jp)]))
-
-
 class VPP:
     """Steady sailing equilibria of a boat (see the module notes).
 
@@ -1230,6 +1166,70 @@ class VPP:
             grid.update(rows)
         self._retry(grid, tws_kn, twa_deg)
         return self._frame([grid[t, a] for t in tws_kn for a in twa_deg])
+
+
+def _hull_jacobian(hull, hull_in):
+    """The hull table's Jacobian (5 x 5, its forces by its inputs) at ``hull_in`` (SX), from
+    its splines' derivative functions called directly (:func:`table_from_splines`: the main
+    table over speed, heel, leeway and rudder, the trim table's increments over speed, heel,
+    leeway and trim, each spline's Jacobian given as its four derivative splines), the
+    columns of the two tables summed as CasADi's Jacobian of the table's function sums them.
+    A table of another make: its function's Jacobian, as one call."""
+    import casadi as ca
+
+    f = hull.function
+    given = {}
+    for k in range(f.n_instructions()):
+        if f.instruction_id(k) == ca.OP_CALL:
+            fn = f.instruction_MX(k).which_function()
+            given[fn.name()] = fn
+    main, trim = (tuple(hull.parts) + (None, None))[:2]
+    tables = [(main, hull_in[:4], (0, 1, 2, 3))] if main is not None else []
+    if trim is not None:
+        tables.append((trim, _trim_inputs(hull_in), (0, 1, 2, 4)))
+    columns = [None] * 5
+    for spline, inputs, where in tables:
+        jac = given[f"{spline.name()}_given"].jacobian() if f"{spline.name()}_given" in given \
+            else None
+        calls = {} if jac is None else {
+            jac.instruction_MX(i).which_function().name(): jac.instruction_MX(i).which_function()
+            for i in range(jac.n_instructions()) if jac.instruction_id(i) == ca.OP_CALL}
+        names = [f"{spline.name()}_d{i}" for i in range(4)]
+        if len(calls) != 4 or any(n not in calls for n in names):
+            break
+        for name, col in zip(names, where):
+            d = calls[name].call([inputs], False, True)[0]
+            columns[col] = d if columns[col] is None else columns[col] + d
+    else:
+        if tables and all(c is not None for c in columns):
+            return ca.horzcat(*columns)
+    return f.jacobian().call([hull_in, ca.SX(5, 1)], False, True)[0]
+
+
+def _balances_with_jacobian(balances, hull):
+    """The balances and their Jacobian, ``(x, p) -> (g, dg/dx)``, as one SX graph: the
+    balances' own derivatives inline and the hull table's value and derivative splines as call
+    nodes (:func:`_hull_jacobian`), multiplied out inline. The same arithmetic as CasADi's
+    Jacobian of the MX graph (the same numbers to the bit, ``tests/test_kkt.py``) in 15 us
+    instead of 25 (the MX graph's instructions cost more than its splines' value): the
+    Newton-KKT path's evaluation."""
+    import casadi as ca
+
+    x, p = ca.SX.sym("x", N_UNKNOWNS), ca.SX.sym("p", 2)
+    hull_in = _hull_inputs(x)
+    h = hull(hull_in)
+    g = balances.call([x, p, h], True, False)[0]
+    # the balances' own Jacobian function (the one CasADi's Jacobian of the MX graph calls)
+    jx, jp, jh = balances.jacobian().call([x, p, h, ca.SX(N_BALANCES, 1)], True, False)
+    dh = _hull_jacobian(hull, hull_in)
+    # the hull's inputs are the unknowns 0-3 and 7 (speed, heel, leeway, rudder, trim)
+    select = np.zeros((5, N_UNKNOWNS))
+    select[np.arange(5), [0, 1, 2, 3, 7]] = 1.0
+    jac = jx + ca.mtimes(ca.mtimes(jh, dh), ca.DM(select))
+    return (ca.Function("vpp_balances_jacobian", [x, p], [g, ca.densify(jac)]),
+            # the solvers' custom Jacobian of the balances (x, p, g) -> (dg/dx, dg/dp)
+            ca.Function("jac_vpp_balances", [x, p, ca.SX.sym("g", N_BALANCES)],
+                        [ca.densify(jac), ca.densify(jp)]))
 
 
 #: A polar of this many points or more is solved in two processes (forked) where there are two
