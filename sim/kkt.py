@@ -72,10 +72,12 @@ class KKTResult:
 def active_set(x, lbx, ubx, tol: float = 1e-6) -> np.ndarray:
     """The bounds ``x`` sits at: -1 at the lower, +1 at the upper, 0 free (within ``tol``
     times the bound's size, at least 1)."""
-    x, lbx, ubx = (np.asarray(v, float) for v in (x, lbx, ubx))
-    up = np.abs(x - ubx) < tol * np.maximum(1.0, np.abs(ubx))
-    lo = np.abs(x - lbx) < tol * np.maximum(1.0, np.abs(lbx))
-    return np.where(up, 1, np.where(lo, -1, 0))
+    # element by element in Python floats: for a few unknowns, half numpy's time (the same
+    # comparisons)
+    x, lbx, ubx = (np.asarray(v, float).tolist() for v in (x, lbx, ubx))
+    return np.array([1 if abs(v - hi) < tol * max(1.0, abs(hi))
+                     else -1 if abs(v - lo) < tol * max(1.0, abs(lo)) else 0
+                     for v, lo, hi in zip(x, lbx, ubx)], int)
 
 
 class NewtonKKT:
@@ -96,15 +98,28 @@ class NewtonKKT:
         derivatives of spline tables cost CasADi a second to build, and the difference quotient
         (error about the step) only slows the quadratic convergence at the last digits; the
         answer is checked on the exact ``g`` and ``J`` alone, the reduced Hessian's sign apart.
+    jacobian : casadi.Function, optional
+        ``(x, p) -> (g, dg/dx)`` (dense), where the caller has a faster one than CasADi's
+        Jacobian of ``g``: it must be the same function (its answer is what is verified).
     """
 
-    def __init__(self, x, p, g, c, hessian_step: float = 1e-6):
+    def __init__(self, x, p, g, c, hessian_step: float = 1e-6, jacobian=None):
         import casadi as ca
 
         self.n, self.m = x.numel(), g.numel()
         self.c = np.asarray(c, float)
+        self._c_size = max(float(np.max(np.abs(self.c))), 1e-300)
         self._x, self._p = x, p
-        self._gj = ca.Function("kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
+        self._gj = jacobian if jacobian is not None else ca.Function(
+            "kkt_gj", [x, p], [g, ca.densify(ca.jacobian(g, x))])
+        # the Hessian's difference columns need J alone: an SX Jacobian's own graph without
+        # what only g needs (in the VPP the hull table's value, 4 us of 19)
+        if self._gj.is_a("SXFunction"):
+            xs, ps = self._gj.sx_in()
+            self._j = ca.Function("kkt_j", [xs, ps], [self._gj(xs, ps)[1]])
+        else:
+            xs, ps = ca.MX.sym("x", self.n), ca.MX.sym("p", p.numel())
+            self._j = ca.Function("kkt_j", [xs, ps], [self._gj(xs, ps)[1]])
         self._h = float(hessian_step)
         self._steps, self._layouts = {}, {}
         #: why the last solve was rejected ("converged" if it was not)
@@ -141,7 +156,7 @@ class NewtonKKT:
                 cols = []
                 for j in range(k):
                     eps = self._h / ca.fmax(1.0, ca.mmax(ca.fabs(z[:, j])))
-                    cols.append((ca.mtimes(self._gj(x + eps * z[:, j], p)[1].T, lam) - jtl) / eps)
+                    cols.append((ca.mtimes(self._j(x + eps * z[:, j], p).T, lam) - jtl) / eps)
                 hz = ca.horzcat(*cols)
                 hzz = ca.mtimes(z.T, hz)
                 step = step + ca.mtimes(z, ca.solve(hzz, -(reduced + ca.mtimes(hz.T, step))))
@@ -172,10 +187,6 @@ class NewtonKKT:
                 buf.set_res(i, memoryview(r))
             self._steps[k] = [buf, run, args, res, None]
         return self._steps[k]
-
-    def _reject(self, res: KKTResult, reason: str) -> KKTResult:
-        self.last_reason = reason
-        return KKTResult(res.x, res.lam_g, res.lam_x, res.g, res.iterations, False, reason)
 
     def _layout(self, active, nonbasic_order, lbx, ubx, margin):
         """What an active set fixes, once for each: (k, the free unknowns, those at their
@@ -239,7 +250,7 @@ class NewtonKKT:
             The smallest bound multiplier accepted (times the size of ``c``): a smaller one is
             a degenerate bound, whose other side the guess cannot tell.
         """
-        n, m, c = self.n, self.m, self.c
+        n, m = self.n, self.m
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         active = np.asarray(active, int)
         nonbasic_order = None if nonbasic_order is None else tuple(nonbasic_order)
@@ -261,16 +272,17 @@ class NewtonKKT:
             entry[4] = inputs
         it = 0
         reason = None
+        ret, inf = buf.ret, np.inf
+        xa[:] = x                       # the iterate, updated in place
         while True:
-            xa[:] = x
             run()
             gmax, rmax, excess, inside, held, cond = diag.tolist()
-            if buf.ret() != 0:
+            if ret() != 0:
                 reason = "singular basis or reduced Hessian"
                 break
             if gmax <= tol_g and rmax <= tol_stationarity:
                 break
-            if not (gmax < np.inf and rmax < np.inf):
+            if not (gmax < inf and rmax < inf):
                 reason = "not finite"
                 break
             if it >= max_iter:
@@ -279,22 +291,24 @@ class NewtonKKT:
             if excess > 0.0:            # far outside the box (a table's edge): not coming back
                 reason = "left the bounds"
                 break
-            x = x + step
+            xa += step
             it += 1
         self.counts["steps"] += it
-        res = KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, False, reason or "converged")
-        self.last_reason = res.reason
-        if reason is not None:
-            return res
-        if not inside >= 0.0:
-            return self._reject(res, "a free unknown at or beyond its bound")
-        if not held >= min_multiplier * max(np.max(np.abs(c)), 1e-300):
-            return self._reject(res, "a bound's multiplier of the wrong sign (or zero)")
-        # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null space)
-        if not cond <= 1e10:
-            return self._reject(res, "an ill-conditioned basis")
-        if k and not (hzz[0, 0] > 0.0 if k == 1 else
-                      np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() > 0.0):
-            return self._reject(res, "reduced Hessian not positive definite")
-        self.counts["accepted"] += 1
-        return KKTResult(x, res.lam_g, res.lam_x, res.g, it, True, "converged")
+        x = xa.copy()
+        if reason is None:
+            if not inside >= 0.0:
+                reason = "a free unknown at or beyond its bound"
+            elif not held >= min_multiplier * self._c_size:
+                reason = "a bound's multiplier of the wrong sign (or zero)"
+            # LICQ: the basis well conditioned (J_F then of full rank, and Z spans its null
+            # space)
+            elif not cond <= 1e10:
+                reason = "an ill-conditioned basis"
+            elif k and not (hzz[0, 0] > 0.0 if k == 1 else
+                            np.linalg.eigvalsh(0.5 * (hzz + hzz.T)).min() > 0.0):
+                reason = "reduced Hessian not positive definite"
+        self.last_reason = reason or "converged"
+        if reason is None:
+            self.counts["accepted"] += 1
+        return KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, reason is None,
+                         self.last_reason)

@@ -744,9 +744,10 @@ class VPP:
         self._kite = None
         s = boat.sails
         # The sails and the righting moment are scalar expressions (SX) of the unknowns and
-        # of the hull's four forces; the hull table joins them in an MX graph, so that each
-        # Jacobian calls the table's own derivative once (as a call node inside SX it was
-        # differentiated direction by direction: over half of a point's time).
+        # of the hull's four forces; the hull table joins them as call nodes, and the
+        # Jacobian is given (_balances_with_jacobian: the table's derivative splines called
+        # once each; left to CasADi, a call node inside SX was differentiated direction by
+        # direction, over half of a point's time, and the MX graph cost 25 us against 17).
         x = ca.SX.sym("x", N_UNKNOWNS)  # V, heel, leeway, rudder (deg), reef, flat, crew (0..1), trim (deg)
         p = ca.SX.sym("p", 2)       # TWS (m/s), TWA (rad)
         hyd = ca.SX.sym("hull", 5)  # drag, side force, heel, yaw and pitch moments of the hull
@@ -778,7 +779,12 @@ class VPP:
         self._aero = ca.Function("aero", [x, p], [ca.vertcat(aero["awa"], aero["aws"])])
         self._balances, self._vmg_solvers = balances, {}
         xm, pm = ca.MX.sym("x", N_UNKNOWNS), ca.MX.sym("p", 2)
-        g = balances(xm, pm, hull.function(_hull_inputs(xm)))
+        self._gj, jac = _balances_with_jacobian(balances, hull)
+        # the balances a call node of their own (SX, the hull's splines call nodes in it),
+        # whose Jacobian is the one given
+        xs, ps = self._gj.sx_in()
+        g = ca.Function("vpp_balances", [xs, ps], [self._gj(xs, ps)[0]],
+                        {"custom_jacobian": jac, "jac_penalty": 0})(xm, pm)
         self._nlp = {"x": xm, "p": pm, "f": -xm[0], "g": g}
         # SQP (CasADi's sqpmethod, qrqp subproblems, BFGS Hessian) first: a point costs well
         # under a millisecond of overhead; IPOPT, slower to build and to call, is the
@@ -805,7 +811,8 @@ class VPP:
 
     def _limits(self, x) -> tuple:
         """Which of heel, reef, flat and crew sit at their limits (the branch a point is on)."""
-        return (self._heel_bound(x) == 1,) + tuple(abs(x[i] - 1.0) < 1e-6 for i in (4, 5, 6))
+        return (abs(x[1] - self.ubx[1]) < 1e-6, abs(x[4] - 1.0) < 1e-6, abs(x[5] - 1.0) < 1e-6,
+                abs(x[6] - 1.0) < 1e-6)
 
     def _branch_may_change(self, a, b) -> bool:
         return abs(b[0] - a[0]) > 0.1 * max(a[0], 1e-6) or self._limits(a) != self._limits(b)
@@ -884,7 +891,8 @@ class VPP:
         if self._kkt is None:
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
-            self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c)
+            self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c,
+                                  jacobian=self._gj)
             # the bounds converted once, as the SQP's are
             self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
         lbx, ubx = self._kkt_bounds
@@ -1169,6 +1177,70 @@ class VPP:
             grid.update(rows)
         self._retry(grid, tws_kn, twa_deg)
         return self._frame([grid[t, a] for t in tws_kn for a in twa_deg])
+
+
+def _hull_jacobian(hull, hull_in):
+    """The hull table's Jacobian (5 x 5, its forces by its inputs) at ``hull_in`` (SX), from
+    its splines' derivative functions called directly (:func:`table_from_splines`: the main
+    table over speed, heel, leeway and rudder, the trim table's increments over speed, heel,
+    leeway and trim, each spline's Jacobian given as its four derivative splines), the
+    columns of the two tables summed as CasADi's Jacobian of the table's function sums them.
+    A table of another make: its function's Jacobian, as one call."""
+    import casadi as ca
+
+    f = hull.function
+    given = {}
+    for k in range(f.n_instructions()):
+        if f.instruction_id(k) == ca.OP_CALL:
+            fn = f.instruction_MX(k).which_function()
+            given[fn.name()] = fn
+    main, trim = (tuple(hull.parts) + (None, None))[:2]
+    tables = [(main, hull_in[:4], (0, 1, 2, 3))] if main is not None else []
+    if trim is not None:
+        tables.append((trim, _trim_inputs(hull_in), (0, 1, 2, 4)))
+    columns = [None] * 5
+    for spline, inputs, where in tables:
+        jac = given[f"{spline.name()}_given"].jacobian() if f"{spline.name()}_given" in given \
+            else None
+        calls = {} if jac is None else {
+            jac.instruction_MX(i).which_function().name(): jac.instruction_MX(i).which_function()
+            for i in range(jac.n_instructions()) if jac.instruction_id(i) == ca.OP_CALL}
+        names = [f"{spline.name()}_d{i}" for i in range(4)]
+        if len(calls) != 4 or any(n not in calls for n in names):
+            break
+        for name, col in zip(names, where):
+            d = calls[name].call([inputs], False, True)[0]
+            columns[col] = d if columns[col] is None else columns[col] + d
+    else:
+        if tables and all(c is not None for c in columns):
+            return ca.horzcat(*columns)
+    return f.jacobian().call([hull_in, ca.SX(5, 1)], False, True)[0]
+
+
+def _balances_with_jacobian(balances, hull):
+    """The balances and their Jacobian, ``(x, p) -> (g, dg/dx)``, as one SX graph: the
+    balances' own derivatives inline and the hull table's value and derivative splines as call
+    nodes (:func:`_hull_jacobian`), multiplied out inline. The same arithmetic as CasADi's
+    Jacobian of the MX graph (the same numbers to the bit, ``tests/test_kkt.py``) in 15 us
+    instead of 25 (the MX graph's instructions cost more than its splines' value): the
+    Newton-KKT path's evaluation."""
+    import casadi as ca
+
+    x, p = ca.SX.sym("x", N_UNKNOWNS), ca.SX.sym("p", 2)
+    hull_in = _hull_inputs(x)
+    h = hull(hull_in)
+    g = balances.call([x, p, h], True, False)[0]
+    # the balances' own Jacobian function (the one CasADi's Jacobian of the MX graph calls)
+    jx, jp, jh = balances.jacobian().call([x, p, h, ca.SX(N_BALANCES, 1)], True, False)
+    dh = _hull_jacobian(hull, hull_in)
+    # the hull's inputs are the unknowns 0-3 and 7 (speed, heel, leeway, rudder, trim)
+    select = np.zeros((5, N_UNKNOWNS))
+    select[np.arange(5), [0, 1, 2, 3, 7]] = 1.0
+    jac = jx + ca.mtimes(ca.mtimes(jh, dh), ca.DM(select))
+    return (ca.Function("vpp_balances_jacobian", [x, p], [g, ca.densify(jac)]),
+            # the solvers' custom Jacobian of the balances (x, p, g) -> (dg/dx, dg/dp)
+            ca.Function("jac_vpp_balances", [x, p, ca.SX.sym("g", N_BALANCES)],
+                        [ca.densify(jac), ca.densify(jp)]))
 
 
 #: A polar of this many points or more is solved in two processes (forked) where there are two
