@@ -295,6 +295,12 @@ class NewtonKKT:
             it += 1
         self.counts["steps"] += it
         x = xa.copy()
+        if reason is None and not (np.isfinite(g).all() and np.isfinite(lam).all()
+                                   and np.isfinite(lam_x).all() and np.isfinite(x).all()
+                                   and np.isfinite(hzz).all()):
+            # CasADi's mmax and mmin pass over a NaN: the diagnostics can read converged
+            # where a balance or a multiplier is not a number
+            reason = "not finite"
         if reason is None:
             if not inside >= 0.0:
                 reason = "a free unknown at or beyond its bound"

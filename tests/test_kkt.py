@@ -65,6 +65,18 @@ def test_wrong_guesses_are_rejected():
     assert square.counts == {"tried": 1, "accepted": 0, "steps": r.iterations}
 
 
+def test_a_balance_that_is_not_a_number_is_rejected():
+    # CasADi's mmax passes over a NaN: a balance of NaN (0 * log of a negative, where p = 0)
+    # read as converged, and the point was accepted, even one that solves nothing (x1 = 7,
+    # not 2). The reviewer's case.
+    x, p = ca.MX.sym("x", 3), ca.MX.sym("p", 1)
+    g = ca.vertcat(x[0] - 1.0, x[1] - 2.0 + p[0] * ca.log(x[0] - 5.0))
+    kkt = NewtonKKT(x, p, g, c=[0.0, 0.0, -1.0])
+    for start in ([1.0, 2.0, 3.0], [1.0, 7.0, 3.0]):
+        r = kkt.solve(start, [0.0], [-10, -10, -10], [10, 10, 3], [0, 0, 1])
+        assert not r.accepted and r.reason == "not finite"
+
+
 def test_active_set():
     assert list(active_set([1.0, 0.5, 0.0, 1e-9], [0.0] * 4, [1.0] * 4)) == [1, 0, -1, -1]
 
