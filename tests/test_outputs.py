@@ -86,64 +86,74 @@ def test_write_report_never_overwrites_its_inputs(tmp_path):
         carene.write_report(tmp_path / "empty")
 
 
-def test_overwritten_outputs_are_all_new_or_all_old(tmp_path, monkeypatch):
+def _in_a_main_thread(code: str) -> str:
+    """Run ``code`` in a fresh interpreter (signals are held and handled in a process's main
+    thread, which a pytest-xdist worker's tests are not): its stdout."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, cwd=ROOT).stdout
+
+
+def test_overwritten_outputs_are_all_new_or_all_old(tmp_path):
     """With --force over existing outputs, an interrupt while they are written leaves every
     one as it was (a newcomer found the new CSV beside the old summary and figure, the
     summary's SHA-256 then naming another CSV); once they are all staged, a SIGINT waits for
     the renames and is delivered after them, every output new."""
-    import os
-    import signal
+    out = _in_a_main_thread(f"""
+import os, signal
+from pathlib import Path
+import carene.outputs as outputs
+d = Path({str(tmp_path)!r})
+files = [d / n for n in ("race.csv", "race.summary.json", "race.png")]
+for f in files:
+    f.write_text("old")
+real, calls = outputs._stage, []
+def interrupted_at_the_second(path, text):
+    calls.append(path)
+    if len(calls) == 2:
+        raise KeyboardInterrupt
+    return real(path, text)
+outputs._stage = interrupted_at_the_second
+try:
+    outputs.write_outputs([(f, "new") for f in files], force=True)
+except KeyboardInterrupt:
+    print("staging interrupted:", [f.read_text() for f in files], len(list(d.iterdir())))
+outputs._stage = real
+replace = os.replace
+def signalled_replace(a, b):   # a Ctrl-C arriving in the middle of the renames
+    if b == files[0]:
+        os.kill(os.getpid(), signal.SIGINT)
+    return replace(a, b)
+os.replace = signalled_replace
+try:
+    outputs.write_outputs([(f, "new") for f in files], force=True)
+except KeyboardInterrupt:
+    print("renames interrupted:", [f.read_text() for f in files])
+""")
+    assert out.splitlines() == ["staging interrupted: ['old', 'old', 'old'] 3",
+                                "renames interrupted: ['new', 'new', 'new']"]
 
-    import carene.outputs as outputs
 
-    files = [tmp_path / n for n in ("race.csv", "race.summary.json", "race.png")]
-    for f in files:
-        f.write_text("old")
-    real = outputs._stage
-    calls = []
-
-    def interrupted_at_the_second(path, text):
-        calls.append(path)
-        if len(calls) == 2:
-            raise KeyboardInterrupt
-        return real(path, text)
-
-    monkeypatch.setattr(outputs, "_stage", interrupted_at_the_second)
-    with pytest.raises(KeyboardInterrupt):
-        write_outputs([(f, "new") for f in files], force=True)
-    assert [f.read_text() for f in files] == ["old"] * 3
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f.name for f in files)
-    monkeypatch.setattr(outputs, "_stage", real)
-    replace = os.replace
-
-    def signalled_replace(a, b):   # a Ctrl-C arriving in the middle of the renames
-        if b == files[0]:
-            os.kill(os.getpid(), signal.SIGINT)
-        return replace(a, b)
-
-    monkeypatch.setattr(os, "replace", signalled_replace)
-    with pytest.raises(KeyboardInterrupt):
-        write_outputs([(f, "new") for f in files], force=True)
-    assert [f.read_text() for f in files] == ["new"] * 3
-
-
-def test_an_interrupt_once_the_outputs_are_written_says_so(tmp_path, cli, monkeypatch):
+def test_an_interrupt_once_the_outputs_are_written_says_so(tmp_path):
     """A Ctrl-C that lands while a command's outputs are renamed into place is held until
     they all are, and the one line says they were written (it said "nothing was written"
     over complete, new outputs); exit status 130 all the same."""
-    import os
-    import signal
-
-    replace, hit = os.replace, []
-
-    def signalled_replace(a, b):
-        if not hit:
-            hit.append(b)
-            os.kill(os.getpid(), signal.SIGINT)
-        return replace(a, b)
-
-    monkeypatch.setattr(os, "replace", signalled_replace)
-    code, _, err = cli("init", tmp_path / "c")
-    assert code == 130 and hit
-    assert err == "error: interrupted; its outputs were all written before it\n"
+    out = _in_a_main_thread(f"""
+import contextlib, io, os, signal
+from carene.reports.main import main
+replace, hit = os.replace, []
+def signalled_replace(a, b):
+    if not hit:
+        hit.append(b)
+        os.kill(os.getpid(), signal.SIGINT)
+    return replace(a, b)
+os.replace = signalled_replace
+err = io.StringIO()
+with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    code = main(["init", {str(tmp_path / "c")!r}])
+print(code, bool(hit), repr(err.getvalue()))
+""")
+    assert out.strip() == "130 True 'error: interrupted; its outputs were all written before it\\n'"
     assert (tmp_path / "c" / "campaign.toml").is_file() and (tmp_path / "c" / "boat.toml").is_file()
