@@ -45,6 +45,8 @@ test: $(COMPILED)
 
 bench: $(COMPILED)
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
+	$(MAKE) demo >/dev/null
+	$(BIN)/python benchmarks/bench_commands.py --demo $(DEMO)
 	$(BIN)/python benchmarks/bench_plan.py
 	$(BIN)/python benchmarks/bench_delft.py
 	$(BIN)/python benchmarks/bench_fit.py

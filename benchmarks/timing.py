@@ -49,3 +49,14 @@ def command_times(argv, repeats: int) -> tuple[float, float]:
 def against_goal(seconds: float, goal_s: float) -> str:
     """``goal 3 s: met`` or ``goal 3 s: NOT met``."""
     return f"goal {goal_s:g} s: {'met' if seconds <= goal_s else 'NOT met'}"
+
+
+def reference_loop_s(repeats: int = 3) -> float:
+    """Median seconds of a fixed pure-Python loop (``sum(range(3e7))``): this machine's speed
+    moves by a third from one minute to the next, load average or not, and a figure is only
+    comparable with another taken at a like speed (0.41-0.44 s when the README's quiet
+    figures of round 16 were taken, 0.47-0.55 s in its slow minutes)."""
+    def loop():
+        return sum(range(30_000_000))
+
+    return median_time(loop, repeats)
