@@ -300,6 +300,7 @@ def vpp(
     polar_files = opt.suffixes(polar_file or [], POLAR_FORMATS, "--polar-file")
     meta_out = artefact_path(out) if out is not None else None
     check_outputs([out, meta_out, *polar_files, plot], [boat_toml, hull_json], force)
+    opt.png(plot)
     boat = api.read_boat(boat_toml)
     fitted = api.load_hull(hull_json, accept_edited, "ship") if hull_json else None
     tws_kn, twa_deg = opt.grid(tws, "--tws", 0.5, 60.0), opt.grid(twa, "--twa", 0.0, 180.0)
@@ -448,6 +449,7 @@ def rehearse(
     runs_out = out.with_name(out.stem + ".runs.csv")
     check_outputs([out, runs_out, artefact_path(out), plot], [campaign, boat_toml, *(plans or [])],
                   force)
+    opt.png(plot)
     boat = None if boat_toml is None else api.read_boat(boat_toml)
     sheets = [(p.name, read_csv(p, keep_default_na=False)) for p in plans or []]
     with progress(as_json) as bar:
@@ -515,6 +517,7 @@ def simulate_race(
     gz, tacks = opt.righting(gz), opt.times(tack_at, "--tack-at")
     meta_out = artefact_path(out) if out is not None else None
     check_outputs([out, meta_out, plot], [boat_toml, hull_json], force)
+    opt.png(plot)
     opt.sailing(tws, duration, gain)
     # a tack given at -10 s or after the end was sailed as no tack at all; the default's
     # 125 s may fall after a short run's end, as no tack
@@ -571,6 +574,7 @@ def simulate_tack(
 
     opt.tack_time(tack_at, duration)
     check_outputs([out, plot], [boat_toml, hull_json], force)
+    opt.png(plot)
     gz = opt.righting(gz)
     opt.sailing(tws, duration, gain, integral_gain)
     with progress(as_json) as bar:

@@ -8,6 +8,7 @@ command asks.
 from __future__ import annotations
 
 from contextlib import contextmanager
+from pathlib import Path
 
 from carene.inputs import InputError
 
@@ -206,7 +207,7 @@ def interaction(mode: str, k: float, separation: float, vortex_model: str = "lif
     return Interaction(*modes[mode], k=k, model=vortex_model)
 
 
-def sailing(tws: float, duration: float, gain: float, integral_gain: float = 0.0) -> None:
+def sailing(tws: float, duration: float, gain: float, integral_gain: float | None = None) -> None:
     """A simulation's helm gains (:func:`gains`), --tws (0.5 to 40 knots) and --duration
     (positive)."""
     gains(gain, integral_gain)
@@ -236,12 +237,20 @@ def righting(gz: str):
     return gz
 
 
-def gains(gain: float, integral_gain: float = 0.0) -> None:
+def gains(gain: float, integral_gain: float | None = None) -> None:
     """Refuse gains of the wrong sign before the costly set-up (the loop's stability about
-    the equilibrium is checked once the VPP has found it)."""
+    the equilibrium is checked once the VPP has found it). ``integral_gain`` None: the
+    command has none (its error names --gain alone)."""
     from carene.sim.control import ApparentWindHold, SimulationError
 
     try:
-        ApparentWindHold(20.0, gain, integral_gain)
+        ApparentWindHold(20.0, gain, integral_gain or 0.0)
     except SimulationError as e:
-        fail(f"--gain / --integral-gain: {e}")
+        fail(f"{'--gain' if integral_gain is None else '--gain / --integral-gain'}: {e}")
+
+
+def png(plot) -> None:
+    """A --plot is a PNG file: another suffix is refused before the work (a race's figure
+    was written as PNG bytes into ``race.txt``)."""
+    if plot is not None and Path(plot).suffix.lower() != ".png":
+        fail(f"--plot writes a PNG figure: give a file name ending in .png, got {plot}")

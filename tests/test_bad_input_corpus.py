@@ -724,3 +724,18 @@ def test_vpp_from_the_cache_of_hull_tables_checks_as_before(folder, cli):
     assert code == 0, err
     code, _, err = cli("vpp", boat, "--hull", hull, *grid)
     assert code == 2 and "changed after carene wrote it" in err
+
+
+def test_a_plot_is_a_png_and_a_race_has_no_integral_gain(folder, cli):
+    """--plot writes a PNG: another suffix is refused before the work (a race's figure went
+    as PNG bytes into race.txt); the race's gain error names --gain alone (it named an
+    --integral-gain the race does not have)."""
+    boat = folder / "boat.toml"
+    code, _, err = cli("simulate", "race", boat, "--duration", "10", "--plot", folder / "r.txt")
+    assert code == 2 and "ending in .png" in err and not (folder / "r.txt").exists()
+    code, _, err = cli("vpp", boat, "--tws", "6", "--twa", "40", "--plot", folder / "p.jpg")
+    assert code == 2 and "ending in .png" in err
+    code, _, err = cli("simulate", "race", boat, "--gain", "-1")
+    assert code == 2 and "--gain" in err and "integral" not in err
+    code, _, err = cli("simulate", "tack", boat, "--integral-gain", "-1")
+    assert code == 2 and "--integral-gain" in err
