@@ -151,7 +151,9 @@ def store_table(key: str, table) -> bool:
         box = json.dumps(_encode(table.box))
     except TypeError:        # a box holding what JSON cannot keep exactly: not cached
         return False
-    arrays = {"format": np.array(FORMAT), "name": np.array(table.name), "box": np.array(box)}
+    # the entry holds its own key: one copied or renamed under another's name is not used
+    arrays = {"format": np.array(FORMAT), "key": np.array(key), "name": np.array(table.name),
+              "box": np.array(box)}
     for part, (knots, flat) in table.splines.items():
         arrays[f"{part}_flat"] = np.asarray(flat, float)
         for i, k in enumerate(knots):
@@ -196,7 +198,7 @@ def load_table(key: str):
         return None
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
-            if str(z["format"]) != FORMAT:
+            if str(z["format"]) != FORMAT or "key" not in z.files or str(z["key"]) != key:
                 return None
             splines = {}
             for part in ("main", "trim"):

@@ -122,6 +122,22 @@ def test_a_corrupt_or_foreign_entry_is_rebuilt(cache, boat, hull_file):
             assert load_table(key) is not None          # written again, whole
 
 
+def test_an_entry_under_another_name_is_not_used(cache, boat, hull_file):
+    """An entry holds its own key: one copied under another entry's name (the Delft hull's
+    table where the fitted hull's should be) is not used (a newcomer's tampering sailed the
+    race on the wrong table, lead 41.7 m instead of 41.5 m)."""
+    from carene.api import cached_hull_table, hull_table, load_hull
+    from carene.hull_cache import load_table
+
+    cached_hull_table(boat, hull_file)
+    (fitted,) = cache.glob("hull-table-*.npz")
+    cached_hull_table(boat)
+    (delft,) = set(cache.glob("hull-table-*.npz")) - {fitted}
+    fitted.write_bytes(delft.read_bytes())
+    assert load_table(fitted.stem.removeprefix("hull-table-")) is None
+    _same_table(cached_hull_table(boat, hull_file), hull_table(boat, load_hull(hull_file)))
+
+
 def test_the_cache_writes_only_in_its_folder_and_leaves_nothing_partial(cache, boat,
                                                                          hull_file, monkeypatch):
     import os
