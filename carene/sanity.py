@@ -196,14 +196,27 @@ def check_runs(frame, campaign, source: str, measured: bool = False) -> None:
             rows = np.flatnonzero(in_block(frame, name))
             if not rows.size:
                 continue
+            article = "an" if name[0] in "aeiou" else "a"
             lv = np.asarray(block.speeds_mps)
             ok = np.isclose(v[rows, None], lv[None, :], rtol=1e-6, atol=1e-9).any(axis=1)
             if not ok.all():
                 i = int(rows[np.flatnonzero(~ok)[0]])
                 key = name.replace(" ", "_")
-                raise InputError(f"a {name} run at speed_mps = {v[i]:g} is not one of the "
+                raise InputError(f"{article} {name} run at speed_mps = {v[i]:g} is not one of the "
                                  f"campaign's {key}.speeds_mps ({', '.join(f'{x:g}' for x in lv)}"
                                  " m/s; speeds in m/s)", source, i + 2)
+            # these blocks tow the hull upright and straight: a run at 7 deg of heel there was
+            # taken into the upright curve, or silently left out of the upright table
+            for col in ("heel_deg", "leeway_deg"):
+                if col not in frame.columns:
+                    continue
+                a = frame[col].to_numpy(float)[rows]
+                off = np.flatnonzero(~(np.abs(a) <= 1e-9))
+                if off.size:
+                    i = int(rows[off[0]])
+                    raise InputError(f"{article} {name} run at {col} = {a[off[0]]:g} is not upright and "
+                                     f"straight: the {name} block tows heel 0 and leeway 0",
+                                     source, i + 2)
     if measured and "drag_N" in frame.columns:
         water = campaign.tank.water if campaign.tank is not None else "fresh"
         area = frame["wetted_area_m2"].to_numpy(float) if "wetted_area_m2" in frame.columns \

@@ -151,6 +151,12 @@ def _prohaska(frame):
     return frame["change"].astype(str).str.startswith("prohaska")
 
 
+def _block(frame, name):
+    from carene.doe.schedule import in_block
+
+    return in_block(frame, name)
+
+
 def _first(frame):
     import numpy as np
 
@@ -301,6 +307,15 @@ MEASURED_CASES = [
     ("prohaska row at 40 m/s",
      csv_edit("measured.csv", _rows(lambda f: _prohaska(f) & (f.index == f.index[_prohaska(f)][0]),
                                     "speed_mps", lambda v: 40.0)), "Fn"),
+    # an upright run towed at 7 deg of heel was taken into the upright curve (or left out
+    # of the upright table) without a word
+    ("upright-curve run heeled",
+     csv_edit("measured.csv", _rows(lambda f: _block(f, "upright curve")
+                                    & (f.index == f.index[_block(f, "upright curve")][0]),
+                                    "heel_deg", lambda v: 7.0)), "not upright"),
+    ("prohaska run at leeway",
+     csv_edit("measured.csv", _rows(lambda f: _prohaska(f) & (f.index == f.index[_prohaska(f)][0]),
+                                    "leeway_deg", lambda v: 2.0)), "not upright"),
     ("duplicated run id", csv_edit("measured.csv", _dup_run), "appears 2 times"),
     ("no drag column", csv_edit("measured.csv", lambda f: f.drop(columns="drag_N")),
      "missing columns"),
