@@ -119,15 +119,7 @@ def fitted_one_offs(boat_path: Path, hull_path: Path, cache: Path) -> str:
     t = time.perf_counter()
     table = cached_hull_table(boat, hull_path)
     t_cached = time.perf_counter() - t
-    t = time.perf_counter()
-    vpp = VPP(boat, table, spinnaker=False)
-    t_vpp = time.perf_counter() - t
-    t = time.perf_counter()
-    target = upwind_target(vpp, 5.0)
-    t_target = time.perf_counter() - t
-    t = time.perf_counter()
-    check_helm(boat, table, target, 5.0, 2.0)
-    t_helm = time.perf_counter() - t
+    target, t_vpp, t_target, t_helm = _race_set_up(boat, table)
     t = time.perf_counter()
     sim = race_simulator(boat, table, target)
     t_ode = time.perf_counter() - t
@@ -144,6 +136,20 @@ def fitted_one_offs(boat_path: Path, hull_path: Path, cache: Path) -> str:
             f"({'completed' if res.completed else res.message}), lead {lead:.2f} m")
 
 
+def _race_set_up(boat, table):
+    """The race's set-up on a hull table, timed: ``(target, s to build the VPP, s to find
+    its best-VMG target, s to check the helm about it)``."""
+    t = time.perf_counter()
+    vpp = VPP(boat, table, spinnaker=False)
+    t_vpp = time.perf_counter() - t
+    t = time.perf_counter()
+    target = upwind_target(vpp, 5.0)
+    t_target = time.perf_counter() - t
+    t = time.perf_counter()
+    check_helm(boat, table, target, 5.0, 2.0)
+    return target, t_vpp, t_target, time.perf_counter() - t
+
+
 def main() -> None:
     print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
           + f" on {os.cpu_count()} cores")
@@ -154,15 +160,7 @@ def main() -> None:
     t = time.perf_counter()
     table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
     t_tab = time.perf_counter() - t
-    t = time.perf_counter()
-    vpp = VPP(boat, table, spinnaker=False)
-    t_vpp = time.perf_counter() - t
-    t = time.perf_counter()
-    target = upwind_target(vpp, 5.0)
-    t_target = time.perf_counter() - t
-    t = time.perf_counter()
-    check_helm(boat, table, target, 5.0, 2.0)
-    t_helm = time.perf_counter() - t
+    target, t_vpp, t_target, t_helm = _race_set_up(boat, table)
     t_tab_again = median_time(lambda: tabulate_delft(delft_hull(boat),
                                                      boat.mass.displacement_kg), 3)
     print(f"the embedded boat's Delft hull, one-off: hull table {t_tab:.3f} s "

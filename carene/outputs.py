@@ -97,11 +97,7 @@ def write_outputs(items, force: bool = False, inputs=(), cancelled=None,
             raise KeyboardInterrupt
         with _signals_held():
             for i, (tmp, path) in enumerate(staged):
-                try:
-                    os.replace(tmp, path)
-                except OSError as e:
-                    raise InputError(f"cannot be written: {e.strerror or e}; "
-                                     f"{i} of {len(staged)} outputs written", str(path)) from None
+                _replace(tmp, path, f"; {i} of {len(staged)} outputs written")
             staged = []
             if on_written is not None:
                 on_written()
@@ -164,12 +160,17 @@ def write_atomic(path, text, force: bool) -> None:
     path = Path(path)
     if path.exists() and not force:
         raise InputError("exists; pass --force to overwrite it", str(path))
-    tmp = _stage(path, text)
+    _replace(_stage(path, text), path)
+
+
+def _replace(tmp: str, path: Path, written: str = "") -> None:
+    """The staged ``tmp`` renamed over ``path`` (atomic); on failure it is removed, and
+    the error says what of the outputs was ``written``."""
     try:
         os.replace(tmp, path)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)
-        raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
+        raise InputError(f"cannot be written: {e.strerror or e}{written}", str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
