@@ -178,10 +178,16 @@ def store_table(key: str, table) -> bool:
 
 def _prune(keep: int = MAX_ENTRIES) -> None:
     """Remove the least recently used entries beyond ``keep`` (this cache's own files only)."""
+    import time
+
     try:
         entries = sorted(cache_dir().glob("hull-table-*.npz"), key=lambda f: f.stat().st_mtime)
         for f in entries[:max(len(entries) - keep, 0)]:
             f.unlink(missing_ok=True)
+        # a writer killed before its rename leaves its temporary file: gone after a day
+        for f in cache_dir().glob(".hull-table-*.tmp"):
+            if time.time() - f.stat().st_mtime > 86400:
+                f.unlink(missing_ok=True)
     except OSError:
         pass
 
@@ -193,9 +199,12 @@ def load_table(key: str):
     path = _path(key)
     try:
         data = path.read_bytes()
-        os.utime(path)          # used: the last to be pruned
     except OSError:
         return None
+    try:
+        os.utime(path)          # used: the last to be pruned
+    except OSError:             # a read-only or shared cache is read all the same
+        pass
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
             if str(z["format"]) != FORMAT or "key" not in z.files or str(z["key"]) != key:

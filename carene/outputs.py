@@ -107,23 +107,39 @@ def write_outputs(items, force: bool = False, inputs=(), cancelled=None,
 
 
 class _signals_held:
-    """SIGINT and SIGTERM held back (blocked, then delivered) while the outputs are renamed,
-    where the platform can block signals and this is the main thread."""
+    """SIGINT and SIGTERM held back while the outputs are renamed, then delivered, where this
+    is the main thread (where Python handles signals). Two holds: the thread's signal mask
+    (``pthread_sigmask``), and, since the kernel gives a process's signal to any thread that
+    does not block it (a BLAS thread pool), a handler of this hold's own that records a
+    signal arriving anyway; on leaving, the handlers before it are restored and each signal
+    recorded is raised again for them."""
+
+    SIGNALS = ("SIGINT", "SIGTERM")
 
     def __enter__(self):
         import signal
         import threading
 
-        self.mask = None
-        if hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread():
-            self.mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        self.mask, self.handlers, self.arrived = None, {}, []
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        sigs = [getattr(signal, n) for n in self.SIGNALS if hasattr(signal, n)]
+        for sig in sigs:
+            self.handlers[sig] = signal.signal(sig, lambda signum, frame: self.arrived.append(signum))
+        if hasattr(signal, "pthread_sigmask"):
+            self.mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(sigs))
         return self
 
     def __exit__(self, *exc):
         import signal
 
+        for sig, handler in self.handlers.items():
+            signal.signal(sig, handler)
         if self.mask is not None:
+            # a signal blocked meanwhile is delivered here, to the handlers restored
             signal.pthread_sigmask(signal.SIG_SETMASK, self.mask)
+        for sig in dict.fromkeys(self.arrived):
+            signal.raise_signal(sig)
         return False
 
 

@@ -64,14 +64,18 @@ TABLE_BOUNDS = (("speed_mps", "speed_kn", "speed", "kn", 1 / KNOT),
 
 
 def table_bound_points(polar, box=None) -> list[dict]:
-    """The points of a polar at a bound of the hull table (column ``at_table_bound``: held
-    there by the table, not found by the balance), each with the bound it sits at, e.g.
+    """The converged points of a polar at a bound of the hull table (column
+    ``at_table_bound``: held there by the table, not found by the balance), each with the bound it sits at, e.g.
     ``"leeway 12°"`` (``box``: the hull table's box; "a bound of the hull table" without
     it)."""
     if "at_table_bound" not in polar:
         return []
     out = []
-    for r in polar[polar["at_table_bound"].astype(bool)].to_dict(orient="records"):
+    # a point that did not converge is no result (it is listed as not converged)
+    held = polar["at_table_bound"].astype(bool)
+    if "converged" in polar:
+        held &= polar["converged"].astype(bool)
+    for r in polar[held].to_dict(orient="records"):
         which = []
         for key, col, name, unit, factor in TABLE_BOUNDS:
             bounds = (box or {}).get(key)

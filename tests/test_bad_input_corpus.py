@@ -739,6 +739,12 @@ def test_vpp_from_the_cache_of_hull_tables_checks_as_before(folder, cli):
     assert code == 0, err
     code, _, err = cli("vpp", boat, "--hull", hull, *grid)
     assert code == 2 and "changed after carene wrote it" in err
+    # `carene simulate` reads the hull only through the cache: the flag must be in its key
+    tack = ("simulate", "tack", boat, "--hull", hull, "--tws", "6", "--duration", "30")
+    code, _, err = cli(*tack, "--accept-edited-hull")
+    assert code == 0, err
+    code, _, err = cli(*tack)
+    assert code == 2 and "changed after carene wrote it" in err
 
 
 def test_a_plot_is_a_png_and_a_race_has_no_integral_gain(folder, cli):

@@ -138,6 +138,24 @@ def test_an_entry_under_another_name_is_not_used(cache, boat, hull_file):
     _same_table(cached_hull_table(boat, hull_file), hull_table(boat, load_hull(hull_file)))
 
 
+def test_a_read_only_cache_is_read(cache, boat, hull_file, monkeypatch):
+    """An entry that can be read but not touched (a read-only or shared cache: utime
+    refused) is used: it counted as missing, and the table was tabulated every time."""
+    import os
+
+    from carene.hull_cache import load_table
+
+    cached_hull_table = __import__("carene.api", fromlist=["x"]).cached_hull_table
+    cached_hull_table(boat, hull_file)
+    (entry,) = cache.glob("hull-table-*.npz")
+
+    def refused(*a, **k):
+        raise PermissionError(30, "Read-only file system")
+
+    monkeypatch.setattr(os, "utime", refused)
+    assert load_table(entry.stem.removeprefix("hull-table-")) is not None
+
+
 def test_the_cache_writes_only_in_its_folder_and_leaves_nothing_partial(cache, boat,
                                                                          hull_file, monkeypatch):
     import os

@@ -157,3 +157,31 @@ print(code, bool(hit), repr(err.getvalue()))
 """)
     assert out.strip() == "130 True 'error: interrupted; its outputs were all written before it\\n'"
     assert (tmp_path / "c" / "campaign.toml").is_file() and (tmp_path / "c" / "boat.toml").is_file()
+
+
+def test_the_hold_holds_with_another_thread_running(tmp_path):
+    """The kernel gives a process's SIGINT to any thread that does not block it (a BLAS
+    pool's, with OPENBLAS_NUM_THREADS set): the thread mask alone let the interrupt through
+    in the middle of the renames, one output new and two old (the second review's case)."""
+    out = _in_a_main_thread(f"""
+import os, signal, threading, time
+from pathlib import Path
+import carene.outputs as outputs
+threading.Thread(target=lambda: time.sleep(5), daemon=True).start()
+d = Path({str(tmp_path)!r})
+files = [d / n for n in ("polar.csv", "polar.summary.json", "polar.pol")]
+for f in files:
+    f.write_text("old")
+replace = os.replace
+def signalled_replace(a, b):
+    if b == files[1]:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+    return replace(a, b)
+os.replace = signalled_replace
+try:
+    outputs.write_outputs([(f, "new") for f in files], force=True)
+except KeyboardInterrupt:
+    print([f.read_text() for f in files])
+""")
+    assert out.strip() == "['new', 'new', 'new']"

@@ -41,6 +41,10 @@ def test_table_bound_points_say_which_bound_and_where():
                    {"tws_kn": 20.0, "twa_deg": 150.0, "bound": "speed 15.55 kn"}]
     # no box: the point still said to be at a bound
     assert {p["bound"] for p in table_bound_points(_polar())} == {"a bound of the hull table"}
+    # a point that did not converge is no result: listed as not converged, not at a bound
+    failed = _polar()
+    failed.loc[2, "converged"] = False
+    assert [p["twa_deg"] for p in table_bound_points(failed, BOX)] == [30.0, 30.0, 150.0]
 
 
 def test_vpp_prints_the_points_at_a_bound_of_the_hull_table(capsys):
