@@ -81,6 +81,16 @@ def _stored_best_vmg(artefact: dict | None, polar: pd.DataFrame):
     ok_tws = set(polar.loc[polar["converged"].astype(bool), "tws_kn"].astype(float))
     if not need <= set(best.columns) or set(best["tws_kn"].astype(float)) != ok_tws:
         return None, False
+    # the artefact does not hash polar.csv: a solved optimum is at least the grid's best
+    # point and not far above it, else the two are of different polars (a copied file)
+    ok = polar[polar["converged"].astype(bool)]
+    for r in best.itertuples():
+        at = ok[ok["tws_kn"].astype(float) == float(r.tws_kn)]
+        up = at.loc[at["twa_deg"] < 90.0, "vmg_kn"]
+        down = -at.loc[at["twa_deg"] > 90.0, "vmg_kn"]
+        for solved, grid in ((r.upwind_vmg_kn, up), (abs(r.downwind_vmg_kn), down)):
+            if len(grid) and not grid.max() * (1 - 1e-3) - 1e-6 <= solved <= grid.max() * 1.05 + 1e-6:
+                return None, False
     return best, True
 
 

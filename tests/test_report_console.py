@@ -94,3 +94,20 @@ def test_one_of_a_thing_is_said_in_the_singular(capsys):
     assert "clamped" not in out      # the VPP's words for the table's bound (held at its edge)
     for plural in ("1 runs", "1 days", "1 bad runs", "1 samples", "1 replicas"):
         assert plural not in out
+
+
+def test_the_reports_solved_best_vmg_must_fit_its_polar():
+    """The report takes carene vpp's solved best VMG from the polar's artefact, which does not
+    hash polar.csv: a solved optimum below the grid's best point, or far above it, belongs
+    to another polar (a copied file showed another boat's best VMG), and the report falls
+    back to the grid's, said so."""
+    from carene.reports.html import _stored_best_vmg
+
+    polar = pd.DataFrame({"tws_kn": [10.0] * 4, "twa_deg": [40.0, 50.0, 140.0, 160.0],
+                          "vmg_kn": [4.0, 3.8, -5.0, -5.1], "converged": True})
+    best = {"tws_kn": 10.0, "upwind_twa_deg": 42.0, "upwind_vmg_kn": 4.05,
+            "upwind_speed_kn": 5.4, "downwind_twa_deg": 155.0, "downwind_vmg_kn": 5.12,
+            "downwind_speed_kn": 5.9}
+    assert _stored_best_vmg({"best_vmg": [best]}, polar)[1]
+    for wrong in ({"upwind_vmg_kn": 3.5}, {"upwind_vmg_kn": 4.5}, {"downwind_vmg_kn": 4.0}):
+        assert not _stored_best_vmg({"best_vmg": [{**best, **wrong}]}, polar)[1], wrong
