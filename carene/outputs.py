@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from .inputs import InputError
@@ -151,7 +152,7 @@ def _stage(path: Path, text) -> str:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as e:   # a folder that cannot hold it (read-only, a file, a full disk)
         raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
-    try:
+    with _removed_on_failure(tmp, path):
         if isinstance(text, bytes):
             with os.fdopen(fd, "wb") as fh:
                 fh.write(text)
@@ -161,13 +162,21 @@ def _stage(path: Path, text) -> str:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; an output is an ordinary file
+    return tmp
+
+
+@contextmanager
+def _removed_on_failure(tmp: str, path: Path, written: str = ""):
+    """The temporary file ``tmp`` of ``path`` removed if the block fails; an ``OSError`` as
+    the output's ``InputError`` (saying what of the outputs was ``written``)."""
+    try:
+        yield
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)
-        raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
+        raise InputError(f"cannot be written: {e.strerror or e}{written}", str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return tmp
 
 
 def write_atomic(path, text, force: bool) -> None:
@@ -182,14 +191,8 @@ def write_atomic(path, text, force: bool) -> None:
 def _replace(tmp: str, path: Path, written: str = "") -> None:
     """The staged ``tmp`` renamed over ``path`` (atomic); on failure it is removed, and
     the error says what of the outputs was ``written``."""
-    try:
+    with _removed_on_failure(tmp, path, written):
         os.replace(tmp, path)
-    except OSError as e:
-        Path(tmp).unlink(missing_ok=True)
-        raise InputError(f"cannot be written: {e.strerror or e}{written}", str(path)) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def to_csv(frame) -> str:
