@@ -221,16 +221,25 @@ def compare_dsyhs(reduction, campaign):
                          "difference_pct": diff})
 
 
-def load_hull(path, accept_edited: bool = False, scale: str | None = None):
+def load_hull(path, accept_edited: bool = False, scale: str | None = None,
+              data: bytes | None = None):
     """A hull file (JSON, version 1 or 2) as a FittedHull. Every fault, and a hull at
     another scale than ``scale`` when given ("ship": what the VPP sails), is an
     :class:`~carene.inputs.InputError` naming the file; ``accept_edited`` takes a file
-    changed since carene wrote it (its checksum no longer matching)."""
+    changed since carene wrote it (its checksum no longer matching). ``data``: the file's
+    bytes, already read (then ``path`` only names it)."""
     from carene.fits.hull import FittedHull
     from carene.inputs import InputError, read_input_text
 
     try:
-        hull = FittedHull.loads(read_input_text(path), accept_edited)
+        if data is None:
+            text = read_input_text(path)
+        else:
+            try:   # as read_input_text decodes it
+                text = data.decode("utf-8-sig")
+            except UnicodeDecodeError as e:
+                raise InputError(f"cannot read: {e}", str(path)) from None
+        hull = FittedHull.loads(text, accept_edited)
     except InputError:
         raise
     except ValueError as e:
@@ -296,15 +305,14 @@ def cached_hull_table(boat, hull_path=None, accept_edited: bool = False,
                  hull_path is not None and accept_edited)
 
     def tabulate():
-        from carene.sim.vpp import hull_boat_mismatch, mismatch_refusal
+        from carene.sim.vpp import HullMismatch, mismatch_refusal
 
-        hull = None if hull_path is None else load_hull(hull_path, accept_edited, "ship")
-        problems = [] if hull is None or mismatch == "warn" else hull_boat_mismatch(
-            hull, delft_hull(boat).geometry.lwl_m, boat.mass.displacement_kg)
-        if problems:
-            raise InputError(mismatch_refusal(problems, anyway), str(hull_path))
+        # the bytes the key was made of, not the file read again (it may have changed)
+        hull = None if hull_path is None else load_hull(hull_path, accept_edited, "ship", data)
         try:
             return hull_table(boat, hull, mismatch)
+        except HullMismatch as e:       # worded with the caller's way to sail it anyway
+            raise InputError(mismatch_refusal(e.problems, anyway), str(hull_path)) from None
         except ValueError as e:
             raise InputError(str(e), str(hull_path)) from None
 

@@ -61,7 +61,7 @@ __all__ = ["HullTable", "tabulate_delft", "tabulate_fitted", "VPP", "KNOT", "bes
            "default_speeds", "MAX_FROUDE", "SPINNAKER_MIN_TWA_DEG",
            "upright_model_ct", "curve_offset", "curve_pchip", "CURVE_WEIGHT", "hull_boat_mismatch",
            "mismatch_refusal",
-           "MISMATCH_TOLERANCE", "FLAT_MIN", "SAIL_SET_STOP_MARGIN"]
+           "MISMATCH_TOLERANCE", "FLAT_MIN", "SAIL_SET_STOP_MARGIN", "HullMismatch"]
 
 from carene.units import KNOT  # noqa: E402  (re-exported)
 
@@ -388,6 +388,16 @@ def mismatch_refusal(problems, anyway: str = "sail it anyway with mismatch='warn
             + (f" ({anyway})" if anyway else ""))
 
 
+class HullMismatch(ValueError):
+    """A hull file not tested for the boat (:func:`tabulate_fitted` with ``mismatch="refuse"``):
+    its ``problems`` (:func:`hull_boat_mismatch`), so that a caller can word the refusal its
+    own way (:func:`mismatch_refusal`)."""
+
+    def __init__(self, problems):
+        super().__init__(mismatch_refusal(problems))
+        self.problems = list(problems)
+
+
 def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None, heels=None,
                     leeways=None, rudders=None, max_froude: float = MAX_FROUDE,
                     mismatch: str = "refuse") -> HullTable:
@@ -426,7 +436,7 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
     """
     problems = hull_boat_mismatch(fitted, delft.geometry.lwl_m, displacement_kg)
     if problems and mismatch != "warn":
-        raise ValueError(mismatch_refusal(problems))
+        raise HullMismatch(problems)
     missing = [r for r in FITTED_RESPONSES[1:] if r not in fitted.models]
     if "ct_ship" not in fitted.models and FITTED_RESPONSES[0] not in fitted.models:
         missing.insert(0, "ct_ship or drag_N_ship")
