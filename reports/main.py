@@ -172,6 +172,11 @@ def _usage_error(e: Exception, as_json: bool, where: str) -> int | None:
     """Status for click's usage errors, aborts and exits; None for anything else."""
     for ex in _click_exceptions():
         # typer's vendored copy has no Abort or Exit: each looked up where it exists.
+        if isinstance(e, getattr(ex, "NoArgsIsHelpError", ())):
+            # ``carene simulate`` alone: its help, as ``carene`` alone prints its own (the
+            # whole usage block was an "error" line)
+            typer.echo(e.format_message())
+            return 0
         if isinstance(e, getattr(ex, "UsageError", ())):
             return _error(InputError(f"{e.format_message()} (see --help)", where.strip()),
                           as_json)

@@ -147,6 +147,7 @@ def test_negative_heel_gets_the_quarter_space_note(tmp_path, cli):
 
 @pytest.mark.parametrize("args, expected", [
     ((), 0),                                            # alone: the help, status 0
+    (("simulate",), 0),                 # a group alone: its help (was an "error" of 10 lines)
     (("--version",), 0),
     (("plan",), 2),                                     # missing argument
     (("plan", "data/campaign.toml", "--run", "40"), 2),  # a typo of --runs
@@ -174,7 +175,9 @@ def test_usage_errors_are_one_line_and_status_2(args, expected, capsys):
     elif args == ("--version",):
         assert out.out.startswith("carene ")
     else:
-        assert "Usage" in out.out
+        assert "Usage" in out.out and not out.err
+        if args == ("simulate",):
+            assert "race" in out.out and "tack" in out.out
 
 
 def test_help_texts_render_as_written(capsys):
