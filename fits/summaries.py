@@ -85,3 +85,20 @@ def hull_error_strata(hull) -> dict:
         if st is not None:
             out[col] = st
     return out
+
+
+def fit_notes(hull, folds_asked: int, degree_asked) -> list:
+    """What a fit did other than asked: fewer folds than ``folds_asked`` (one configuration
+    per fold at most: cross-validation leaves out configurations), an order-3 degree
+    (``degree_asked``) that smooths nothing (no factor has more levels than it fits)."""
+    out = []
+    used = {et.folds for et in hull.error_tables.values() if hasattr(et, "folds")}
+    if used and max(used) < folds_asked:
+        n = max(used)
+        out.append(f"{folds_asked} folds asked, {n} made: cross-validation leaves out whole "
+                   f"configurations, and there are {n} (leave-one-configuration-out)")
+    if degree_asked and hull.order_asked >= 3 and hull.order3_degree is None:
+        out.append(f"order-3 degree {degree_asked} smooths nothing (no factor has more than "
+                   f"{degree_asked + 1} levels): the order-3 tables are full")
+    return out
+

@@ -267,7 +267,11 @@ def fit(
                                 task, completed=done, total=total, description=what))
     write([(out, hull.dumps())], force)
     summary = {**hull.summary_dict(bool(c.plan.whole_plots)), "out": str(out)}
-    finish(as_json, summary, lambda: show.print_fit(hull, summary.get("error_strata")), out)
+    from carene.fits.summaries import fit_notes
+
+    summary["notes"] = summary.get("notes", []) + fit_notes(hull, folds, degree)
+    finish(as_json, summary, lambda: (show.print_fit(hull, summary.get("error_strata")),
+                                      show.notes(summary["notes"])), out)
 
 
 @app.command()

@@ -139,3 +139,32 @@ def test_fit_takes_the_campaigns_order_when_not_told(tmp_path, cli, fullscale):
     assert summary["order"] == 2
     assert list(summary["responses"]["ct_ship"]["error_table"]["in_sample"]) == \
         ["main effects", "+ order 2"]
+
+
+def test_what_the_fit_did_other_than_asked_is_said(tmp_path, cli, fullscale):
+    """More folds than configurations made one configuration a fold, and a degree no factor's
+    levels constrain smoothed nothing: both were silent (the label read "degree 99")."""
+    out = tmp_path / "h.json"
+    code, stdout, err = cli("fit", CAMPAIGN, fullscale, "--order", "1", "--responses", "ct",
+                            "--folds", "600", "--out", out, "--json")
+    assert code == 0, err
+    s = json.loads(stdout)
+    n_conf = s["configurations"]
+    assert n_conf < 600
+    assert s["responses"]["ct_ship"]["error_table"]["folds"] == n_conf
+    assert any(f"600 folds asked, {n_conf} made" in n for n in s["notes"])
+    # speed has 9 levels, the most of any factor: degree 8 fits each factor's levels exactly
+    code, stdout, err = cli("fit", CAMPAIGN, fullscale, "--order", "3", "--responses", "ct",
+                            "--folds", "2", "--order3-degree", "8", "--out", out, "--force",
+                            "--json")
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["order3_degree"] is None and s["responses"]["ct_ship"]["order3_degree"] is None
+    assert any("order-3 degree 8 smooths nothing" in n for n in s["notes"])
+    assert FittedHull.loads(out.read_text()).order3_degree is None
+    # degree 7 does smooth the speed's tables: said as asked, no note
+    code, stdout, err = cli("fit", CAMPAIGN, fullscale, "--order", "3", "--responses", "ct",
+                            "--folds", "2", "--order3-degree", "7", "--out", out, "--force",
+                            "--json")
+    s = json.loads(stdout)
+    assert code == 0 and s["order3_degree"] == 7 and not s["notes"]
