@@ -202,8 +202,8 @@ def fit_hull(table, campaign, order: int | None = None, responses=None, factors=
         if nm not in names:
             raise ValueError(f"unknown factor {nm!r}; expected {', '.join(names)}")
     model_factors = [campaign.factor(nm) for nm in chosen]
-    if degree is not None and not (order >= 3 and any(degree < f.n_levels - 1
-                                                      for f in model_factors)):
+    if degree is not None and order >= 3 and not any(degree < f.n_levels - 1
+                                                     for f in model_factors):
         # a degree no factor's levels constrain smooths nothing: the order-3 tables are full
         # (the fit of the effects drops it the same way), and the hull says so instead of
         # "degree 99"
