@@ -307,7 +307,7 @@ def vpp(
     opt.png(plot)
     boat = api.read_boat(boat_toml)
     fitted = api.load_hull(hull_json, accept_edited, "ship") if hull_json else None
-    tws_kn, twa_deg = opt.grid(tws, "--tws", 0.5, 60.0), opt.grid(twa, "--twa", 0.0, 180.0)
+    tws_kn, twa_deg = opt.grid(tws, "--tws", *opt.TWS_KN), opt.grid(twa, "--twa", 0.0, 180.0)
     with progress(as_json) as bar:
         task = bar.add_task("tabulating the hull and building the VPP", total=None)
         with blame(hull_json):
@@ -370,7 +370,7 @@ def sweep(
     from carene.sim.sweep import mismatches, polar_spread, run_sweep, sweep_jobs
     from carene.sim.vpp import mismatch_refusal
 
-    tws_kn, twa_deg = opt.grid(tws, "--tws", 0.5, 60.0), opt.grid(twa, "--twa", 0.0, 180.0)
+    tws_kn, twa_deg = opt.grid(tws, "--tws", *opt.TWS_KN), opt.grid(twa, "--twa", 0.0, 180.0)
     if spread is not None and not bootstrap:
         fail("--spread needs --bootstrap (the spread is the replicas')")
     inputs = [*boats, *(hulls or []), campaign, fullscale_csv]

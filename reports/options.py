@@ -60,6 +60,12 @@ def positive(value: float, name: str, what: str = "positive"):
     return value
 
 
+#: The true wind speeds a command sails, knots: one range for the polar, the sweep and the
+#: simulations (the polar took up to 60 kn, the simulations 40). 40 kn is the top of
+#: Beaufort 8, a gale, well past any sail plan's working range (ORC's tables stop at 20 kn).
+TWS_KN = (0.5, 40.0)
+
+
 def grid(text: str, what: str, lo: float, hi: float) -> list[float]:
     """``a:b:step`` or ``a,b,c`` into a list of values within [lo, hi]."""
     import numpy as np
@@ -208,13 +214,14 @@ def interaction(mode: str, k: float, separation: float, vortex_model: str = "lif
 
 
 def sailing(tws: float, duration: float, gain: float, integral_gain: float | None = None) -> None:
-    """A simulation's helm gains (:func:`gains`), --tws (0.5 to 40 knots) and --duration
+    """A simulation's helm gains (:func:`gains`), --tws (:data:`TWS_KN`) and --duration
     (positive)."""
     gains(gain, integral_gain)
     if not duration > 0:
         fail(f"--duration must be positive, got {duration:g}")
-    if not 0.5 <= tws <= 40:
-        fail(f"--tws {tws:g} must lie within 0.5 to 40 knots")
+    lo, hi = TWS_KN
+    if not lo <= tws <= hi:
+        fail(f"--tws {tws:g} must lie within {lo:g} to {hi:g} knots")
 
 
 def tack_time(tack_at: float, duration: float) -> None:
