@@ -147,9 +147,16 @@ def certificate_table(polar: pd.DataFrame, best: pd.DataFrame | None = None):
                                          ("downwind", "gybe angle (deg)", "run VMG (kn)")):
             values.loc[angle_row, tws] = b[f"{kind}_twa_deg"]
             values.loc[vmg_row, tws] = b[f"{kind}_vmg_kn"]
-            at = g[np.isclose(g["twa_deg"], b[f"{kind}_twa_deg"])]
-            m = ("*" if _flag(at, "outside_tested_box").any() else "") + \
-                ("†" if _flag(at, "at_table_bound").any() else "")
+            if f"{kind}_outside_tested_box" in b.index:
+                # the best VMG's own flags: a solved angle lies between the grid's, where no
+                # polar row is (its stars were lost)
+                out, bound = (bool(b[f"{kind}_{f}"]) for f in ("outside_tested_box",
+                                                               "at_table_bound"))
+            else:                       # a best VMG table of an older carene: the grid's row
+                at = g[np.isclose(g["twa_deg"], b[f"{kind}_twa_deg"])]
+                out = _flag(at, "outside_tested_box").any()
+                bound = _flag(at, "at_table_bound").any()
+            m = ("*" if out else "") + ("†" if bound else "")
             marks.loc[angle_row, tws] = marks.loc[vmg_row, tws] = m
     values.columns.name = marks.columns.name = "TWS (kn)"
     return values, marks

@@ -1325,7 +1325,9 @@ def best_vmg(polar: pd.DataFrame, vpp: "VPP | None" = None) -> pd.DataFrame:
     and run angles do not depend on the TWA grid; ``*_optimised`` says whether that
     optimisation converged (if not, the grid's best point is given, and said to be) and
     ``*_at_twa_bound`` whether the optimum sits on the angle's bound. Without it, the best
-    converged point of the grid (``*_optimised`` False).
+    converged point of the grid (``*_optimised`` False). ``*_outside_tested_box`` and
+    ``*_at_table_bound``: the point's own flags (extrapolated; held at a bound of the hull
+    table).
     """
     ok = polar[polar["converged"]]
     rows = []
@@ -1350,6 +1352,9 @@ def best_vmg(polar: pd.DataFrame, vpp: "VPP | None" = None) -> pd.DataFrame:
                         f"{side}_rudder_deg": float(src.get("rudder_deg", np.nan)),
                         f"{side}_sails": src.get("sails", "main+jib"),
                         f"{side}_optimised": found is not None,
-                        f"{side}_at_twa_bound": bool(found["at_twa_bound"]) if found else False})
+                        f"{side}_at_twa_bound": bool(found["at_twa_bound"]) if found else False,
+                        # the point's own flags: a solved angle is not a row of the polar
+                        f"{side}_outside_tested_box": bool(src.get("outside_tested_box", False)),
+                        f"{side}_at_table_bound": bool(src.get("at_table_bound", False))})
         rows.append(row)
     return pd.DataFrame(rows)

@@ -117,3 +117,29 @@ def test_certificate_table_by_hand():
     beat6 = values.loc["beat angle (deg)", 6.0]
     assert (marks.loc["beat VMG (kn)", 6.0] == "*") == (beat6 < 40)
     assert marks.loc["150°", 16.0] == ""
+
+
+def test_a_solved_best_vmg_keeps_its_own_flags():
+    """A solved beat lies between the grid's angles, where no polar row is: its stars came
+    from a lookup of the grid at its angle and were lost. The best VMG table now carries the
+    point's own flags; an older table without them still takes the grid's row."""
+    from carene.sim.vpp import best_vmg
+
+    polar = _polar()
+    grid = best_vmg(polar)
+    # the grid's best: the flags are the polar row's own
+    for r in grid.itertuples():
+        row = polar[(polar.tws_kn == r.tws_kn) & (polar.twa_deg == r.upwind_twa_deg)]
+        assert r.upwind_outside_tested_box == bool(row["outside_tested_box"].iloc[0])
+    solved = grid.copy()
+    solved["upwind_twa_deg"] = 37.3                  # between the grid's 35 and 40°
+    solved["upwind_outside_tested_box"] = [True, False, False]
+    solved["downwind_at_table_bound"] = [False, True, False]
+    values, marks = certificate_table(polar, solved)
+    assert marks.loc["beat angle (deg)", 6.0] == marks.loc["beat VMG (kn)", 6.0] == "*"
+    assert marks.loc["beat VMG (kn)", 10.0] == ""
+    assert marks.loc["run VMG (kn)", 10.0] == marks.loc["gybe angle (deg)", 10.0] == "†"
+    # a table of an older carene, without the flags: no row at 37.3°, nothing to mark
+    old = solved.drop(columns=[c for c in solved if c.endswith(("_outside_tested_box",
+                                                                "_at_table_bound"))])
+    assert certificate_table(polar, old)[1].loc["beat VMG (kn)", 6.0] == ""
