@@ -146,22 +146,32 @@ class _signals_held:
 
 def _stage(path: Path, text) -> str:
     """``text`` written to a temporary file beside ``path`` (its name returned), with an
-    ordinary file's permissions."""
+    ordinary file's permissions; removed again if anything fails or an interrupt comes."""
+    tmp = ""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as e:   # a folder that cannot hold it (read-only, a file, a full disk)
-        raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
-    with _removed_on_failure(tmp, path):
-        if isinstance(text, bytes):
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(text)
-        else:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; an output is an ordinary file
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            # held back while the file is made and named here: an interrupt between the
+            # two left a stray temporary file
+            with _signals_held():
+                fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                                           suffix=".tmp")
+        except OSError as e:   # a folder that cannot hold it (read-only, a file, a full disk)
+            raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
+        with _removed_on_failure(tmp, path):
+            if isinstance(text, bytes):
+                with os.fdopen(fd, "wb") as fh:
+                    fh.write(text)
+            else:
+                with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+                    fh.write(text)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; an output is an ordinary file
+    except BaseException:
+        if tmp:
+            Path(tmp).unlink(missing_ok=True)
+        raise
     return tmp
 
 

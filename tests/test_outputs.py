@@ -136,6 +136,29 @@ except KeyboardInterrupt:
                                 "renames interrupted: ['new', 'new', 'new']"]
 
 
+def test_an_interrupt_as_a_temporary_file_is_made_leaves_none(tmp_path):
+    """A Ctrl-C between the temporary file's making and its name being known (inside
+    mkstemp) left a stray hidden file beside the output; it is now held for that moment and
+    the file removed."""
+    out = _in_a_main_thread(f"""
+import os, signal, tempfile
+from pathlib import Path
+import carene.outputs as outputs
+d = Path({str(tmp_path)!r})
+real = tempfile.mkstemp
+def signalled_mkstemp(*a, **k):
+    made = real(*a, **k)                      # the file exists, its name not yet returned
+    os.kill(os.getpid(), signal.SIGINT)
+    return made
+tempfile.mkstemp = signalled_mkstemp
+try:
+    outputs.write_outputs([(d / "polar.csv", "new")])
+except KeyboardInterrupt:
+    print("interrupted:", sorted(p.name for p in d.iterdir()))
+""")
+    assert out.strip() == "interrupted: []"
+
+
 def test_an_interrupt_once_the_outputs_are_written_says_so(tmp_path):
     """A Ctrl-C that lands while a command's outputs are renamed into place is held until
     they all are, and the one line says they were written (it said "nothing was written"
