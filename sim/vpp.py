@@ -356,7 +356,7 @@ def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
                        tolerance: float = MISMATCH_TOLERANCE) -> list[str]:
     """What keeps a fitted hull (ship scale) from being the boat's: its ship LWL more than
     ``tolerance`` from the boat's ``lwl_m``, or the boat's ``displacement_kg`` more than
-    ``tolerance`` outside the displacements tested. Each with the figures; empty when the
+    ``tolerance`` outside the displacements tested (or from the one a campaign held). Each with the figures; empty when the
     hull file fits the boat (or says nothing to judge by)."""
     out = []
     ph = getattr(fitted, "physics", None)
@@ -367,6 +367,11 @@ def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
                        f"file's ship LWL {ph.lwl_m:.3f} m (lambda {ph.lambda_:g} times the "
                        f"model's {ph.lwl_m / ph.lambda_:.3f} m)")
     box = ph.tested_box.get("displacement") if ph is not None else None
+    held = (getattr(ph, "held", None) or {}).get("displacement") if ph is not None else None
+    if box is None and held is not None:
+        # tested at one displacement: a boat far from it is as far outside the tested box as
+        # one beyond a varied displacement's levels (it was only noted, at 12 % off)
+        box = (held, held)
     if box is None:
         for m in getattr(fitted, "models", {}).values():
             f = {f.name: f for f in m.factors}.get("displacement")
@@ -375,8 +380,10 @@ def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
                 break
     if box is not None and not box[0] * (1 - tolerance) <= displacement_kg \
             <= box[1] * (1 + tolerance):
+        tested = (f"{box[0]:.0f} kg, the one displacement tested" if box[0] == box[1]
+                  else f"tested {box[0]:.0f} to {box[1]:.0f} kg")
         out.append(f"the boat's displacement {displacement_kg:.0f} kg is outside the hull's "
-                   f"tested {box[0]:.0f} to {box[1]:.0f} kg (ship scale)")
+                   f"{tested} (ship scale)")
     return out
 
 

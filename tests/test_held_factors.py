@@ -56,7 +56,7 @@ def test_example_plans_as_the_full_factorial_within_60_runs():
 
     c = api.read_campaign(EXAMPLE)
     assert [f.n_levels for f in c.factors] == [5, 3, 3]
-    assert c.held == {"trim": 0.0, "displacement": 100.0}
+    assert c.held == {"trim": 0.0, "displacement": 112.0}
     plan = api.make_plan(c)
     assert plan.kind == "full factorial" and plan.runs == 45
     # Every cell once: 45 distinct configurations.
@@ -67,7 +67,7 @@ def test_example_plans_as_the_full_factorial_within_60_runs():
     from carene.doe.schedule import RUN_SHEET_COLUMNS
 
     assert list(t.columns) == RUN_SHEET_COLUMNS
-    assert (t["trim_deg"] == 0.0).all() and (t["displacement_kg"] == 100.0).all()
+    assert (t["trim_deg"] == 0.0).all() and (t["displacement_kg"] == 112.0).all()
     assert sheet.changes["ballast"] == 0
 
 
@@ -101,11 +101,11 @@ def test_example_runs_through_tank_scale_fit_and_vpp(tmp_path, cli):
         assert [f["name"] for f in r["factors"]] == ["speed", "heel", "leeway"]
     held = d["physics"]["held"]
     assert held["trim"] == 0.0
-    # 100 kg of fresh water at 1:2.5 in sea water: lambda^3 rho_sea / rho_fresh.
+    # 112 kg of fresh water at 1:2.5 in sea water: lambda^3 rho_sea / rho_fresh.
     from carene.fits.water import density
 
     assert held["displacement"] == pytest.approx(
-        100 * 2.5**3 * float(density(15.0, "sea")) / float(density(15.0, "fresh")), rel=2e-3)
+        112 * 2.5**3 * float(density(15.0, "sea")) / float(density(15.0, "fresh")), rel=2e-3)
     # The order-2 model of the full factorial: CT cross-validated within a few per cent.
     cv = d["responses"]["ct_ship"]["error_table"]["cross_validated"]["+ order 2"]
     assert cv["mean |rel. error| %"] < 6.0
@@ -115,9 +115,24 @@ def test_example_runs_through_tank_scale_fit_and_vpp(tmp_path, cli):
                          "--json")
     assert code == 0, err
     v = json.loads(out)
-    assert v["converged"] == 1
+    assert v["converged"] == 1 and not v["hull_mismatch"]
     assert any("one trim, 0°" in n for n in v["notes"])
-    assert any("not the boat's 1800 kg" in n for n in v["notes"])
+    # the design displacement held: the boat's 1800 kg is the tested one (0.4 % off)
+    assert any("one displacement, 179" in n and "not the boat's" not in n for n in v["notes"])
+    # A boat far from the one displacement tested is refused as one outside a varied
+    # displacement's levels is (it was only noted, and sailed), unless asked.
+    heavy = init / "heavy.toml"
+    heavy.write_text((init / "boat.toml").read_text().replace("displacement_kg = 1800.0",
+                                                              "displacement_kg = 2000.0"))
+    code, out, err = cli("vpp", heavy, "--hull", hull, "--tws", "10", "--twa", "60")
+    assert code == 2 and "the boat's displacement 2000 kg is outside the hull's 179" in err
+    assert "the one displacement tested" in err and "--allow-mismatch" in err
+    code, out, err = cli("vpp", heavy, "--hull", hull, "--tws", "10", "--twa", "60", "--json",
+                         "--allow-mismatch")
+    assert code == 0, err
+    v = json.loads(out)
+    assert v["converged"] == 1 and len(v["hull_mismatch"]) == 1
+    assert any("not the boat's 2000 kg" in n for n in v["notes"])
 
 
 def test_the_vpp_sails_at_the_held_trim():
@@ -173,10 +188,10 @@ def test_rudder_angle_as_a_factor_is_towed_and_in_the_run_sheet(tmp_path):
     measured, _ = api.virtual_tank(c, sheet, perfect=True)
     hull = DelftHull.from_particulars(c.model)
     row = measured[(measured["rudder_deg"] == 4.0) & (measured["heel_deg"] == 10.0)].iloc[0]
-    f = hull.forces(row["speed_mps"], 10.0, 0.0, 3.0, 100.0, water(row["water_temp_C"], "fresh"),
+    f = hull.forces(row["speed_mps"], 10.0, 0.0, 3.0, 112.0, water(row["water_temp_C"], "fresh"),
                     4.0)
     assert row["side_force_N"] == pytest.approx(float(f["side_force_N"].iloc[0]), abs=1e-4)
-    f0 = hull.forces(row["speed_mps"], 10.0, 0.0, 3.0, 100.0, water(row["water_temp_C"], "fresh"))
+    f0 = hull.forces(row["speed_mps"], 10.0, 0.0, 3.0, 112.0, water(row["water_temp_C"], "fresh"))
     # The rudder's lift is there: 4° of rudder moves the side force by a few per cent.
     assert abs(row["side_force_N"] / float(f0["side_force_N"].iloc[0]) - 1) > 0.01
     # A rudder held at a value fills its column too.
