@@ -220,7 +220,7 @@ class NewtonKKT:
 
     def solve(self, x0, p, lbx, ubx, active, *, nonbasic_order=None, tol_g: float = 1e-12,
               tol_stationarity: float = 1e-10, max_iter: int = 6, margin: float = 1e-6,
-              min_multiplier: float = 1e-8) -> KKTResult:
+              min_multiplier: float = 1e-8, max_changes: int = 0) -> KKTResult:
         """Newton's method on the KKT conditions at the active set ``active`` from ``x0``.
 
         Parameters
@@ -249,11 +249,74 @@ class NewtonKKT:
         min_multiplier : float
             The smallest bound multiplier accepted (times the size of ``c``): a smaller one is
             a degenerate bound, whose other side the guess cannot tell.
+        max_changes : int
+            How many times a rejected guess may be changed by one bound and solved again, as
+            a primal active-set method changes its working set (Nocedal & Wright, section
+            16.5): a bound whose multiplier has the wrong sign is let go (the most wrong
+            first), a free unknown that converged beyond its bound is held there, and where
+            a step would leave the box the first bound it meets is held and the iterate moved
+            to it. No active set is tried twice; the answer is verified as any other. 0: the
+            guess alone.
         """
-        n, m = self.n, self.m
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         active = np.asarray(active, int)
         nonbasic_order = None if nonbasic_order is None else tuple(nonbasic_order)
+        res, step = self._solve(x0, p, lbx, ubx, active, nonbasic_order, tol_g,
+                                tol_stationarity, max_iter, margin, min_multiplier)
+        tried = {active.tobytes()}
+        for _ in range(max_changes):
+            if res.accepted:
+                break
+            change = self._change(res, step, active, lbx, ubx, margin, min_multiplier)
+            if change is None:
+                break
+            active, x = change
+            if active.tobytes() in tried:
+                break
+            tried.add(active.tobytes())
+            res, step = self._solve(x, p, lbx, ubx, active, nonbasic_order, tol_g,
+                                    tol_stationarity, max_iter, margin, min_multiplier)
+        return res
+
+    def _change(self, res, step, active, lbx, ubx, margin, min_multiplier):
+        """The next guess after ``res`` was rejected, one bound changed: ``(active, start)``,
+        or None where the reason names no bound."""
+        x, free = res.x, active == 0
+        if res.reason.startswith("a bound's multiplier"):
+            wrong = np.where(free, np.inf, res.lam_x * active)
+            i = int(np.argmin(wrong))
+            active = active.copy()
+            active[i] = 0
+            return active, x
+        if res.reason.startswith("a free unknown at or beyond"):
+            below = np.where(free, lbx + margin * np.maximum(1.0, np.abs(lbx)) - x, -np.inf)
+            above = np.where(free, x - ubx + margin * np.maximum(1.0, np.abs(ubx)), -np.inf)
+            i = int(np.argmax(np.maximum(below, above)))
+            active = active.copy()
+            active[i] = -1 if below[i] >= above[i] else 1
+            return active, x
+        if res.reason == "left the bounds" and step is not None:
+            # the fraction of the step at which each free unknown meets its bound
+            with np.errstate(divide="ignore", invalid="ignore"):
+                to = np.where(step > 0, (ubx - x) / step, np.where(step < 0, (lbx - x) / step,
+                                                                   np.inf))
+            to = np.where(free & (to < 1.0), np.maximum(to, 0.0), np.inf)
+            i = int(np.argmin(to))
+            if not np.isfinite(to[i]):
+                return None
+            held = np.where(free, np.inf, res.lam_x * active)
+            active = active.copy()
+            active[i] = 1 if step[i] > 0 else -1
+            if np.count_nonzero(active == 0) < self.m:
+                # one bound too many: the one the multipliers hold the least let go
+                active[int(np.argmin(held))] = 0
+            return active, x + to[i] * step
+        return None
+
+    def _solve(self, x0, p, lbx, ubx, active, nonbasic_order, tol_g, tol_stationarity,
+               max_iter, margin, min_multiplier):
+        """One guess' Newton iteration and its verification: (result, the last step)."""
+        n, m = self.n, self.m
         self.counts["tried"] += 1
         k, free, up, down, inputs = self._layout(active, nonbasic_order, lbx, ubx, margin)
         x = np.array(x0, float)
@@ -261,7 +324,7 @@ class NewtonKKT:
         if len(free) < m:
             self.last_reason = "more active bounds than the equalities leave"
             return KKTResult(x, np.full(m, np.nan), np.zeros(n), np.full(m, np.nan), 0, False,
-                             self.last_reason)
+                             self.last_reason), None
         entry = self._step(k)
         buf, run, args, (g, jac, lam, step, hzz, lam_x, diag), last = entry
         xa = args[0]
@@ -317,4 +380,4 @@ class NewtonKKT:
         if reason is None:
             self.counts["accepted"] += 1
         return KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, reason is None,
-                         self.last_reason)
+                         self.last_reason), step.copy()

@@ -739,6 +739,10 @@ class VPP:
     hull : HullTable
     """
 
+    #: how many times a warm start's rejected active set is changed by one bound and solved
+    #: again by Newton's method before SQP (:meth:`carene.sim.kkt.NewtonKKT.solve`)
+    KKT_CHANGES = 3
+
     def __init__(self, boat, hull: HullTable, sail_set: str = "main+jib", spinnaker: bool = True,
                  newton: bool = True):
         import casadi as ca
@@ -909,7 +913,8 @@ class VPP:
         res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active_set(guess, lbx, ubx),
                               # the null space's coordinates: the sails' trim and the crew
                               # first (with them held, the balances fix the boat's state)
-                              nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
+                              nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0),
+                              max_changes=self.KKT_CHANGES)
         if not res.accepted:
             return self._solve(tws, twa_rad, x0, "sqp")
         return res.x, True, "Newton-KKT: converged", res.g * self.force_scale
@@ -984,7 +989,13 @@ class VPP:
         cold = [0.4 * tws_mps + 0.5, 8.0, 2.0, 0.0, 1.0, 1.0, 1.0, self.hull.box["trim_ref_deg"]]
         starts = [cold] + ([x0] if x0 is not None else [])
         if x0 is not None and previous is not None:
-            warm = self._warm(tws_mps, twa, x0, x0)
+            # the predictor's bounds, or the previous point's where the predictor ran into
+            # more than the balances leave free
+            n_active = sum(1 for v, lo, hi in zip(x0, self.lbx, self.ubx)
+                           if abs(v - lo) < 1e-6 * max(1.0, abs(lo))
+                           or abs(v - hi) < 1e-6 * max(1.0, abs(hi)))
+            warm = self._warm(tws_mps, twa, x0,
+                              x0 if n_active <= N_UNKNOWNS - N_BALANCES else previous)
             tries = [warm]
             if not warm[1] or self._branch_may_change(previous, warm[0]):
                 tries.append(self._solve(tws_mps, twa, cold, "sqp"))
