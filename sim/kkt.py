@@ -358,11 +358,11 @@ class NewtonKKT:
             it += 1
         self.counts["steps"] += it
         x = xa.copy()
-        if reason is None and not (np.isfinite(g).all() and np.isfinite(lam).all()
-                                   and np.isfinite(lam_x).all() and np.isfinite(x).all()
-                                   and np.isfinite(hzz).all()):
-            # CasADi's mmax and mmin pass over a NaN: the diagnostics can read converged
-            # where a balance or a multiplier is not a number
+        # CasADi's mmax and mmin pass over a NaN: the diagnostics can read converged where a
+        # balance or a multiplier is not a number. One sum for all (a NaN or an infinity in
+        # any makes it NaN or infinite; finite values of these sizes do not overflow it)
+        if reason is None and not np.isfinite(g.sum() + lam.sum() + lam_x.sum() + x.sum()
+                                              + hzz.sum()):
             reason = "not finite"
         if reason is None:
             if not inside >= 0.0:

@@ -890,27 +890,33 @@ class VPP:
         return dict(self._kkt.counts) if self._kkt is not None else {
             "tried": 0, "accepted": 0, "steps": 0}
 
-    def _warm(self, tws, twa_rad, x0, guess):
+    def _warm(self, tws, twa_rad, x0, guess, second_guess=None):
         """A warm start's solve: Newton's method on the KKT conditions at the active set of
         ``guess`` (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it verifies as a
         strict local optimum of this point's NLP (balances to 1e-12 of ``force_scale``, free
         unknowns inside their bounds, the bounds' multipliers signed to hold them, the reduced
         Hessian positive definite); anything else, and with ``newton`` off, SQP from ``x0``
         as before. The answer is then SQP's or a verified optimum of the same NLP; on the
-        default polar the two agree to 6e-11 kn (``tests/test_vpp.py``)."""
+        default polar the two agree to 6e-11 kn but at one point, where the path finds the
+        faster of two optima (``tests/test_vpp.py``). ``second_guess``: the bounds to start
+        from where ``guess`` sits at more than the balances leave free."""
         if not self.newton:
             return self._solve(tws, twa_rad, x0, "sqp")
-        from .kkt import NewtonKKT, active_set
-
         if self._kkt is None:
+            from .kkt import NewtonKKT, active_set
+
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
             self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c,
                                   jacobian=self._gj)
             # the bounds converted once, as the SQP's are
             self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
+            self._active_set = active_set
         lbx, ubx = self._kkt_bounds
-        res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active_set(guess, lbx, ubx),
+        active = self._active_set(guess, lbx, ubx)
+        if second_guess is not None and np.count_nonzero(active) > N_UNKNOWNS - N_BALANCES:
+            active = self._active_set(second_guess, lbx, ubx)
+        res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active,
                               # the null space's coordinates: the sails' trim and the crew
                               # first (with them held, the balances fix the boat's state)
                               nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0),
@@ -991,11 +997,7 @@ class VPP:
         if x0 is not None and previous is not None:
             # the predictor's bounds, or the previous point's where the predictor ran into
             # more than the balances leave free
-            n_active = sum(1 for v, lo, hi in zip(x0, self.lbx, self.ubx)
-                           if abs(v - lo) < 1e-6 * max(1.0, abs(lo))
-                           or abs(v - hi) < 1e-6 * max(1.0, abs(hi)))
-            warm = self._warm(tws_mps, twa, x0,
-                              x0 if n_active <= N_UNKNOWNS - N_BALANCES else previous)
+            warm = self._warm(tws_mps, twa, x0, x0, previous)
             tries = [warm]
             if not warm[1] or self._branch_may_change(previous, warm[0]):
                 tries.append(self._solve(tws_mps, twa, cold, "sqp"))

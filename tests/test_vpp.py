@@ -613,8 +613,8 @@ def test_main_and_jib_solved_where_the_spinnaker_fails_after_it_stopped(vpp, mon
 
     warm = spin._warm
 
-    def failing_warm(tws, twa_rad, x0, previous):      # the Newton-KKT fast path fails too
-        x, ok, status, g = warm(tws, twa_rad, x0, previous)
+    def failing_warm(tws, twa_rad, x0, *guesses):       # the Newton-KKT fast path fails too
+        x, ok, status, g = warm(tws, twa_rad, x0, *guesses)
         return x, ok and np.degrees(twa_rad) < 160.0, status, g
 
     monkeypatch.setattr(spin, "_solve", failing)
