@@ -285,6 +285,10 @@ class NewtonKKT:
         if res.reason.startswith("a bound's multiplier"):
             wrong = np.where(free, np.inf, res.lam_x * active)
             i = int(np.argmin(wrong))
+            # started 1 % of its range inside the bound it leaves: at the bound itself the
+            # model may be degenerate (the hull even in heel upright), its step outwards
+            x = x.copy()
+            x[i] -= 0.01 * active[i] * (ubx[i] - lbx[i])
             active = active.copy()
             active[i] = 0
             return active, x
@@ -295,7 +299,7 @@ class NewtonKKT:
             active = active.copy()
             active[i] = -1 if below[i] >= above[i] else 1
             return active, x
-        if res.reason == "left the bounds" and step is not None:
+        if res.reason == "left the bounds" and step is not None and np.isfinite(step).all():
             # the fraction of the step at which each free unknown meets its bound
             with np.errstate(divide="ignore", invalid="ignore"):
                 to = np.where(step > 0, (ubx - x) / step, np.where(step < 0, (lbx - x) / step,
@@ -337,11 +341,31 @@ class NewtonKKT:
         reason = None
         ret, inf = buf.ret, np.inf
         xa[:] = x                       # the iterate, updated in place
+        taken, cuts = None, 0
         while True:
             run()
             gmax, rmax, excess, inside, held, cond = diag.tolist()
             if ret() != 0:
                 reason = "singular basis or reduced Hessian"
+                if taken is not None and (np.any(xa < lbx) or np.any(xa > ubx)):
+                    # the last step took an unknown past its bound, where the functions are
+                    # not defined (the hull's heel below upright): taken again only to 99 %
+                    # of the way to the bound (the fraction to the boundary of interior
+                    # methods), twice at most; from the bound itself, that step left the
+                    # bounds
+                    xa -= taken
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        to = np.where(taken > 0, (ubx - xa) / taken,
+                                      np.where(taken < 0, (lbx - xa) / taken, np.inf))
+                    cut = float(np.min(np.where(to < 1.0, to, np.inf)))
+                    if cuts < 2 and it < max_iter and cut > 1e-3:
+                        cuts += 1
+                        taken *= 0.99 * cut
+                        xa += taken
+                        it += 1
+                        continue
+                    step[:] = taken
+                    reason = "left the bounds"
                 break
             if gmax <= tol_g and rmax <= tol_stationarity:
                 break
@@ -354,6 +378,7 @@ class NewtonKKT:
             if excess > 0.0:            # far outside the box (a table's edge): not coming back
                 reason = "left the bounds"
                 break
+            taken = step.copy()
             xa += step
             it += 1
         self.counts["steps"] += it

@@ -123,6 +123,27 @@ def test_wrong_bounds_changed_one_at_a_time_by_hand():
     assert square.counts["tried"] - before["tried"] == 2
 
 
+def test_a_step_past_a_bound_where_the_model_breaks_holds_the_bound():
+    # x2 = -x1^2 / 2 + p x1 for x1 >= 0 and 0 below (the model of a table that ends at its
+    # bound, as the hull's heel below upright): x0 = (1 + 2p) x1 - x1^2 falls from x1 = 0
+    # for p = -0.54, the optimum is the lower bound, multiplier 1 + 2p = -0.08. Guessed free
+    # from x1 = 0 (x2 the null space's coordinate), the first step goes below 0, where the
+    # basis' column of x1 vanishes (singular): that step left the bounds, and with changes
+    # the bound it crossed is held: the optimum. (Before, "singular basis" either way.)
+    x, p = ca.MX.sym("x", 3), ca.MX.sym("p", 1)
+    g = ca.vertcat(x[0] - x[1] - 2.0 * x[2],
+                   x[2] - ca.if_else(x[1] >= 0, -0.5 * x[1] ** 2 + p * x[1], 0.0))
+    kkt = NewtonKKT(x, p, g, [-1.0, 0.0, 0.0])
+    r = kkt.solve([0.0, 0.0, 0.0], [-0.54], LBX, UBX, [0, 0, 0], nonbasic_order=(2,))
+    assert not r.accepted and r.reason == "left the bounds"
+    assert r.x[1] >= 0.0                                  # the iterate before that step
+    r = kkt.solve([0.0, 0.0, 0.0], [-0.54], LBX, UBX, [0, 0, 0], nonbasic_order=(2,),
+                  max_changes=3)
+    assert r.accepted, r.reason
+    assert r.x == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    assert r.lam_x == pytest.approx([0.0, -0.08, 0.0], abs=1e-12)
+
+
 def test_vpp_changes_a_wrong_guess_and_falls_back_to_sqp_without(vpp, monkeypatch):
     # The default boat at 10 kn, 60 deg sails with the crew on the rail (crew = 1): guessed
     # in (crew = 0, its lower bound), Newton converges with the crew held in and the bound's
