@@ -132,8 +132,9 @@ class NewtonKKT:
         Z^T H Z, lam_x, checks)`` with ``k`` null-space directions, built once for each ``k``.
         The checks: max |g|, max |reduced gradient|, how far ``x + step`` leaves ``[lo,
         hi]``, how far ``x`` is inside ``[lo_m, hi_m]`` (negative: outside), the smallest
-        active bound's multiplier times its side (``active``: -1, +1, or 0 where free), and
-        the basis' condition number (1-norm)."""
+        active bound's multiplier times its side (``active``: -1, +1, or 0 where free), the
+        basis' condition number (1-norm), and the sum of ``g``, ``lam``, ``lam_x``, ``x`` and
+        ``Z^T H Z`` (not finite where one of them is not)."""
         if k not in self._steps:
             import casadi as ca
 
@@ -170,8 +171,13 @@ class NewtonKKT:
             held = ca.mmin(lam_x * act + (1.0 - side) * 1e300)
             inside = ca.mmin(ca.fmin(x - lo_m, hi_m - x))
             cond = ca.mmax(ca.sum1(ca.fabs(jb))) * ca.mmax(ca.sum1(ca.fabs(ca.solve(jb, ca.DM.eye(m)))))
+            # a sum of every output the answer is read from, NaN or infinite where any is (the
+            # maxima and minima above pass over a NaN)
+            total = ca.sum1(g) + ca.sum1(lam) + ca.sum1(lam_x) + ca.sum1(x)
+            if k:
+                total = total + ca.sum1(ca.sum2(hzz))
             diag = ca.vertcat(ca.mmax(ca.fabs(g)), rmax, ca.mmax(ca.fmax(xn - hi, lo - xn)),
-                              inside, held, cond)
+                              inside, held, cond, total)
             f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn, lo, hi, act, lo_m, hi_m],
                             [g, jac.T, lam, step, ca.densify(hzz), lam_x, diag])
             buf, run = f.buffer()
@@ -180,7 +186,7 @@ class NewtonKKT:
             args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n))] \
                 + [np.zeros(n) for _ in range(5)]
             res = [np.zeros(m), np.zeros((m, n)), np.zeros(m), np.zeros(n), np.zeros((k, k)),
-                   np.zeros(n), np.zeros(6)]
+                   np.zeros(n), np.zeros(7)]
             for i, a in enumerate(args):
                 buf.set_arg(i, memoryview(a))
             for i, r in enumerate(res):
@@ -189,11 +195,11 @@ class NewtonKKT:
         return self._steps[k]
 
     def _layout(self, active, nonbasic_order, lbx, ubx, margin):
-        """What an active set fixes, once for each: (k, the free unknowns, those at their
-        upper and lower bounds, the inputs of the step's function from ``P_B^T`` on: the basic
-        unknowns' selection, the others', where an iterate has left the bounds (5 % of the
-        range beyond; the fixed unknowns never), the active set, and where a free unknown must
-        end (``margin`` inside))."""
+        """What an active set fixes, once for each: (k, the free unknowns, which unknowns sit
+        at a bound and where (each one's active bound, its lower where free), the inputs of
+        the step's function from ``P_B^T`` on: the basic unknowns' selection, the others',
+        where an iterate has left the bounds (5 % of the range beyond; the fixed unknowns
+        never), the active set, and where a free unknown must end (``margin`` inside))."""
         key = (active.tobytes(), nonbasic_order, lbx.tobytes(), ubx.tobytes(), margin)
         lay = self._layouts.get(key)
         if lay is None:
@@ -214,7 +220,7 @@ class NewtonKKT:
                       np.where(is_free, ubx + 0.05 * span, big), active.astype(float),
                       np.where(is_free, lbx + margin * np.maximum(1.0, np.abs(lbx)), -big),
                       np.where(is_free, ubx - margin * np.maximum(1.0, np.abs(ubx)), big))
-            lay = (k, free, np.flatnonzero(active == 1), np.flatnonzero(active == -1), inputs)
+            lay = (k, free, active != 0, np.where(active == 1, ubx, lbx), inputs)
             self._layouts[key] = lay
         return lay
 
@@ -322,9 +328,8 @@ class NewtonKKT:
         """One guess' Newton iteration and its verification: (result, the last step)."""
         n, m = self.n, self.m
         self.counts["tried"] += 1
-        k, free, up, down, inputs = self._layout(active, nonbasic_order, lbx, ubx, margin)
-        x = np.array(x0, float)
-        x[up], x[down] = ubx[up], lbx[down]
+        k, free, fixed, at, inputs = self._layout(active, nonbasic_order, lbx, ubx, margin)
+        x = np.where(fixed, at, np.asarray(x0, float))        # the active bounds' unknowns there
         if len(free) < m:
             self.last_reason = "more active bounds than the equalities leave"
             return KKTResult(x, np.full(m, np.nan), np.zeros(n), np.full(m, np.nan), 0, False,
@@ -344,7 +349,7 @@ class NewtonKKT:
         taken, cuts = None, 0
         while True:
             run()
-            gmax, rmax, excess, inside, held, cond = diag.tolist()
+            gmax, rmax, excess, inside, held, cond, total = diag.tolist()
             if ret() != 0:
                 reason = "singular basis or reduced Hessian"
                 if taken is not None and (np.any(xa < lbx) or np.any(xa > ubx)):
@@ -384,10 +389,10 @@ class NewtonKKT:
         self.counts["steps"] += it
         x = xa.copy()
         # CasADi's mmax and mmin pass over a NaN: the diagnostics can read converged where a
-        # balance or a multiplier is not a number. One sum for all (a NaN or an infinity in
-        # any makes it NaN or infinite; finite values of these sizes do not overflow it)
-        if reason is None and not np.isfinite(g.sum() + lam.sum() + lam_x.sum() + x.sum()
-                                              + hzz.sum()):
+        # balance or a multiplier is not a number. One sum for all, in the step's function (a
+        # NaN or an infinity in any makes it NaN or infinite; finite values of these sizes do
+        # not overflow it)
+        if reason is None and not -inf < total < inf:
             reason = "not finite"
         if reason is None:
             if not inside >= 0.0:
