@@ -25,6 +25,11 @@ __all__ = ["d_optimal", "d_optimal_plain", "i_criterion", "one_blas_thread", "d_
 MAX_CANDIDATES = 20000
 #: Most design points whose exchange gains are computed in one matrix product.
 MAX_BLOCK = 64
+#: Fewest: a block after a swap (its points' gains are brought up to date, not thrown away,
+#: so a small block saves little and costs a product of poor BLAS efficiency).
+_MIN_BLOCK = 4
+#: Swaps whose rank-one terms of ``M^-1`` are kept apart before they are added into it.
+_FLUSH = 16
 #: A candidate variance ``d(x)`` above this (a non-singular design has ``d(x) <= p`` at its
 #: optimum; 1e8 where only the ridge holds the design) marks a near-singular design.
 SINGULAR_DISPERSION = 1e3
@@ -60,9 +65,10 @@ def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
     candidate of the largest gain (the first of equal gains, :func:`_tie`) when that gain
     exceeds 1e-9. The gains of a block of consecutive points come from one matrix product
     (``F M^-1 X_block'``) instead of one matrix-vector product a point; a swap changes
-    ``M^-1``, so the block ends at the first point that swaps and the next one starts after
-    it, growing while no point swaps and shrinking after a swap. The decisions are the plain
-    point-by-point exchange's (``tests/test_planner.py`` checks the plans equal).
+    ``M^-1`` by two rank-one terms, and the gains of the block's points not yet visited are
+    brought up to date by the same two terms (:func:`_exchange_pass`). Blocks grow while no
+    point swaps and shrink after a swap. The decisions are the plain point-by-point
+    exchange's (``tests/test_planner.py`` checks the plans equal).
 
     The plan is a function of the arguments alone, so the last few are kept for the process
     (``make_plan`` and the command line, run several times in one process, ask for the same
@@ -90,11 +96,12 @@ def _d_optimal(levels, n_runs, order, seed, restarts, max_passes, order3_degree)
     max_block = max(1, min(MAX_BLOCK, (1 << 20) // len(cand)))
     best_rows, best_logdet = None, -np.inf
     ridge = 1e-8 * np.eye(p)
+    f_t = np.ascontiguousarray(f.T)
     with one_blas_thread():
         for _ in range(restarts):
             rows = rng.choice(len(cand), size=n_runs, replace=len(cand) < n_runs)
             for _ in range(max_passes):
-                if not _exchange_pass(f, rows, ridge, rng.permutation(n_runs), max_block):
+                if not _exchange_pass(f, f_t, rows, ridge, rng.permutation(n_runs), max_block):
                     break
             sign, logdet = np.linalg.slogdet(f[rows].T @ f[rows])
             if sign > 0 and logdet > best_logdet:
@@ -116,63 +123,100 @@ def _tie(d_cand: np.ndarray) -> float:
     return 1e-10 * (1 + d_cand.max()) ** 2
 
 
-def _exchange_pass(f: np.ndarray, rows: np.ndarray, ridge: np.ndarray, visit: np.ndarray,
-                   max_block: int) -> bool:
+def _exchange_pass(f: np.ndarray, f_t: np.ndarray, rows: np.ndarray, ridge: np.ndarray,
+                   visit: np.ndarray, max_block: int) -> bool:
     """One pass of the exchange over the design points in the order ``visit``; ``rows``
     (the candidate index of each design point) is changed in place. True if any point swapped.
+    ``f_t`` is ``f.T`` in C order (the block products run 2-6x faster on it than on ``f.T``
+    as a view, on this project's OpenBLAS).
 
     The gain of swapping design point x_i for candidate x_j is
     ``(1 + d_j)(1 - d_i) + d_ij^2 - 1`` with ``d_ij = x_j' M^-1 x_i`` (Fedorov 1972).
+
+    The gains of a block of points come from one product, ``(X_block M^-1) F'``. A swap
+    changes ``M^-1`` by two rank-one terms (Sherman–Morrison: remove x_i, add x_j), so the
+    rows of the block's points not yet visited are brought up to date by the same two terms
+    (``d_kj += (F u)_j (F u)_k / s_u - (F v)_j (F v)_k / s_v``, O(N) a point) instead of
+    being computed again; ``M^-1`` itself is kept as a matrix and a short list of those
+    rank-one terms, added into the matrix every ``_FLUSH`` swaps (writing a p x p matrix at
+    every swap cost more than the products it served). The decisions are the plain
+    point-by-point exchange's (``tests/test_planner.py``).
     """
     def fresh():
         x = f[rows]
         m_inv = np.linalg.inv(x.T @ x + ridge)
         return m_inv, np.sum((f @ m_inv) * f, axis=1)  # and d(x_j) for every candidate
 
-    m_inv, d_cand = fresh()
+    m_base, d_cand = fresh()
+    p = m_base.shape[0]
+    terms = np.empty((2 * _FLUSH, p))     # M^-1 = m_base + sum_t scales[t] terms[t] terms[t]'
+    scales = np.empty(2 * _FLUSH)
+    n_terms = 0
+
+    def times_m_inv(x):
+        """``x M^-1`` for the rows of ``x``."""
+        y = x @ m_base
+        if n_terms:
+            y += ((x @ terms[:n_terms].T) * scales[:n_terms]) @ terms[:n_terms]
+        return y
+
     n_runs = len(rows)
     improved = False
-    k, block = 0, 1
+    k, block = 0, _MIN_BLOCK
     while k < n_runs:
         at = visit[k:k + block]
-        xs = f[rows[at]]
-        w = m_inv @ xs.T                        # M^-1 x_i, one column per point of the block
-        d_ij = f @ w
-        d_i = np.sum(xs * w.T, axis=1)
-        # one plus the gain, d_ij^2 + (1 + d_j)(1 - d_i), built in place
-        gain = np.square(d_ij)
-        gain += np.multiply.outer(1 + d_cand, 1 - d_i)
-        top = gain.max(axis=0) - 1
-        tie = _tie(d_cand)
-        swaps = np.flatnonzero(top > max(1e-9, tie))
-        if swaps.size == 0:
-            k += len(at)
-            block = min(2 * block, max_block)
-            continue
-        c = int(swaps[0])
-        j = int(np.argmax(gain[:, c] - 1 >= top[c] - tie))
-        # Sherman–Morrison twice: remove x_i (u = M^-1 x_i, already in the block), add x_j
-        # (v = M^-1 x_j after the removal); the candidates' variances follow by the same two
-        # rank-one terms (O(N p), not O(N p^2)).
-        near_singular = d_cand.max() > SINGULAR_DISPERSION
-        xj = f[j]
-        u, fu, s_u = w[:, c], d_ij[:, c], 1 - d_i[c]
-        v = m_inv @ xj
-        v += u * ((u @ xj) / s_u)
-        s_v = 1 + xj @ v
-        fv = f @ v
-        uv = np.stack([u, v])
-        m_inv += (uv.T * np.array([1 / s_u, -1 / s_v])) @ uv
-        d_cand += fu**2 / s_u - fv**2 / s_v
-        rows[at[c]] = j
-        if near_singular or s_u < 1e-3 or d_cand.max() > SINGULAR_DISPERSION:
-            # A design close to singular (held by the ridge alone) before or after the swap,
-            # or made so by removing x_i (leverage d_i near 1), loses digits in the rank-one
-            # updates as 1 / (1 - d_i) or d_max: its inverse is taken afresh.
-            m_inv, d_cand = fresh()
-        improved = True
-        k += c + 1
-        block = max(1, block // 2)
+        k += len(at)
+        r = rows[at]
+        xs = f[r]
+        d_ij = times_m_inv(xs) @ f_t           # one row per point of the block
+        done, swapped = 0, False              # points of the block visited
+        while done < len(at):
+            # one plus the gain, d_ij^2 + (1 + d_j)(1 - d_i), built in place
+            gain = np.square(d_ij[done:])
+            gain += np.multiply.outer(1 - d_cand[r[done:]], 1 + d_cand)
+            top = gain.max(axis=1) - 1
+            tie = _tie(d_cand)
+            swaps = np.flatnonzero(top > max(1e-9, tie))
+            if swaps.size == 0:
+                break
+            c = int(swaps[0])
+            j = int(np.argmax(gain[c] - 1 >= top[c] - tie))
+            c += done
+            near_singular = d_cand.max() > SINGULAR_DISPERSION
+            # Sherman–Morrison twice: remove x_i (u = M^-1 x_i; F u is its row of the block),
+            # add x_j (v = M^-1 x_j after the removal); the candidates' variances follow by
+            # the same two rank-one terms (O(N p), not O(N p^2)).
+            xj = f[j]
+            fu = d_ij[c]
+            s_u = 1 - d_cand[r[c]]
+            uv = times_m_inv(np.stack([xs[c], xj]))
+            u, v = uv
+            v += u * (fu[j] / s_u)
+            s_v = 1 + xj @ v
+            fuv = np.stack([fu, v @ f_t])
+            if n_terms == len(terms):
+                m_base += (terms.T * scales) @ terms
+                n_terms = 0
+            terms[n_terms:n_terms + 2] = uv
+            scale = np.array([1 / s_u, -1 / s_v])
+            scales[n_terms:n_terms + 2] = scale
+            n_terms += 2
+            d_cand += scale @ np.square(fuv)
+            rows[at[c]] = j
+            improved = swapped = True
+            done = c + 1
+            if near_singular or s_u < 1e-3 or d_cand.max() > SINGULAR_DISPERSION:
+                # A design close to singular (held by the ridge alone) before or after the
+                # swap, or made so by removing x_i (leverage d_i near 1), loses digits in the
+                # rank-one updates as 1 / (1 - d_i) or d_max: its inverse is taken afresh.
+                m_base, d_cand = fresh()
+                n_terms = 0
+                if done < len(at):
+                    d_ij[done:] = times_m_inv(xs[done:]) @ f_t
+            elif done < len(at):
+                # (F u)_k = x_k' M^-1 x_i for the block's point k: its candidate's entry
+                d_ij[done:] += (fuv[:, r[done:]].T * scale) @ fuv
+        block = max(_MIN_BLOCK, block // 2) if swapped else min(2 * block, max_block)
     return improved
 
 
