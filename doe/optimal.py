@@ -162,7 +162,7 @@ def _exchange_pass(f: np.ndarray, f_t: np.ndarray, rows: np.ndarray, ridge: np.n
 
     n_runs = len(rows)
     improved = False
-    k, block = 0, _MIN_BLOCK
+    k, block = 0, min(_MIN_BLOCK, max_block)
     while k < n_runs:
         at = visit[k:k + block]
         k += len(at)
@@ -216,7 +216,8 @@ def _exchange_pass(f: np.ndarray, f_t: np.ndarray, rows: np.ndarray, ridge: np.n
             elif done < len(at):
                 # (F u)_k = x_k' M^-1 x_i for the block's point k: its candidate's entry
                 d_ij[done:] += (fuv[:, r[done:]].T * scale) @ fuv
-        block = max(_MIN_BLOCK, block // 2) if swapped else min(2 * block, max_block)
+        block = max(min(_MIN_BLOCK, max_block), block // 2) if swapped \
+            else min(2 * block, max_block)
     return improved
 
 

@@ -289,6 +289,18 @@ def test_fast_exchange_equals_the_plain_exchange(levels, runs, order, seed, degr
                                                             afresh=afresh))
 
 
+def test_fast_exchange_with_many_swaps_a_pass_equals_the_plain_exchange():
+    """A pass with many swaps: the rank-one terms of ``M^-1`` added into it several times
+    (every ``_FLUSH`` swaps: 13 times in this search) and the block's rows brought up to date after each
+    swap; the plain exchange's plan, whose inverse is updated after every swap."""
+    from carene.doe import optimal
+
+    levels, runs = (4, 4, 3, 2), 120
+    fast = optimal.d_optimal(levels, runs, 3, seed=7, order3_degree=1)
+    np.testing.assert_array_equal(fast, optimal.d_optimal_plain(levels, runs, 3, seed=7,
+                                                                order3_degree=1))
+
+
 def test_default_campaign_plan_unchanged_by_the_faster_exchange(default_plan):
     """The default campaign's D-optimal plan, the same as before the exchange was made faster:
     the SHA-256 of its level codes (int64, C order) as computed by the point-by-point
