@@ -37,7 +37,8 @@ from carene.doe.optimal import d_optimal, d_optimal_plain, one_blas_thread
 from carene.doe.planner import make_plan
 from carene.doe.properties import n_parameters
 from carene.doe.schedule import order_configurations, schedule
-from timing import against_goal, command_times, load_average, median_time, timed  # noqa: E501 benchmarks/timing.py
+from timing import (against_goal, command_times, load_average, median_time,  # noqa: E501 benchmarks/timing.py
+                    reference_loop_s, timed)
 
 ROOT = Path(__file__).resolve().parent.parent
 GOAL_PLAN_S = 3.0
@@ -63,7 +64,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     quick = ap.parse_args().quick
     reps = 1 if quick else 5
-    print(f"carene plan benchmark (median seconds of {reps}; {load_average()} at the start)")
+    print(f"carene plan benchmark (median seconds of {reps}; {load_average()} at the start; "
+          f"the reference loop {reference_loop_s():.2f} s)")
 
     t = time.perf_counter()
     known_arrays()  # loaded and checked once per process; timed apart
@@ -100,23 +102,27 @@ def main() -> None:
           f"{cpu_cmd:.3f} s CPU; {against_goal(t_cmd, GOAL_PLAN_S)} (wall), "
           f"{against_goal(cpu_cmd, GOAL_PLAN_S)} (CPU)")
     print(f"  `carene plan` / plain exchange in this run: {t_cmd / t_plain:.2f} (wall), "
-          f"{cpu_cmd / t_plain:.2f} (CPU)   [{load_average()}]")
+          f"{cpu_cmd / t_plain:.2f} (CPU)   [{load_average()}; the reference loop "
+          f"{reference_loop_s():.2f} s]")
     if plan.kind != "D-optimal":
         print(f"  (the planner kept the {plan.kind} plan)")
 
     if not quick:
         print("exchange time against the candidates (speed levels x 4 x 4 x 4 x 2, order 3 "
-              "with quadratic order-3 tables, budget 2.7 x parameters):")
+              "with quadratic order-3 tables, budget 2.7 x parameters; medians of 3):")
         for s in (3, 5, 9, 13):
             lv = (s, 4, 4, 4, 2)
             pp = n_parameters(lv, 3, 2)
             n = int(round(2.7 * pp))
+            t = median_time(cold(lambda: d_optimal(lv, n, 3, seed=1, order3_degree=2)), 3)
             print(f"  {int(np.prod(lv)):5d} candidates, {pp:3d} parameters, {n:4d} runs: "
-                  f"{median_time(cold(lambda: d_optimal(lv, n, 3, seed=1, order3_degree=2)), 1):7.3f} s")
+                  f"{t:7.3f} s")
         print(f"exchange time against the budget (the default {n_cand} candidates, {p} "
-              "parameters):")
+              "parameters; medians of 3):")
+        print(f"  [{load_average()}; the reference loop {reference_loop_s():.2f} s]")
         for n in (256, 384, 512, 768):
-            print(f"  {n:4d} runs: {median_time(cold(lambda: d_optimal(levels, n, 3, **kw)), 1):7.3f} s")
+            t = median_time(cold(lambda: d_optimal(levels, n, 3, **kw)), 3)
+            print(f"  {n:4d} runs: {t:7.3f} s")
 
     import pandas as pd
     frame = pd.DataFrame(plan.values())
