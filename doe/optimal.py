@@ -214,7 +214,8 @@ def _exchange_pass(f: np.ndarray, f_t: np.ndarray, rows: np.ndarray, ridge: np.n
                 if done < len(at):
                     d_ij[done:] = times_m_inv(xs[done:]) @ f_t
             elif done < len(at):
-                # (F u)_k = x_k' M^-1 x_i for the block's point k: its candidate's entry
+                # point k's coefficients: x_k' u and x_k' v, the entries of F u and F v at
+                # k's candidate
                 d_ij[done:] += (fuv[:, r[done:]].T * scale) @ fuv
         block = max(min(_MIN_BLOCK, max_block), block // 2) if swapped \
             else min(2 * block, max_block)
