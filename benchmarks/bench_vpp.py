@@ -27,63 +27,28 @@ import numpy as np
 
 from carene.sim.boat import delft_hull, read_boat
 from carene.sim.vpp import VPP, tabulate_delft
-from timing import load_average, median_time, reference_loop_s, timed  # benchmarks/timing.py
+from timing import load_average, median_time, timed  # benchmarks/timing.py
 
 ROOT = Path(__file__).resolve().parent.parent
 GOAL_POLAR_S, GOAL_RATIO = 0.1, 300.0
 
 
 def _count_sqp(vpp):
-    """Wrap ``vpp``'s and its spinnaker's SQP solve to count solves, SQP iterations and their
-    time, by why each was made (this benchmark's instances only): ``first`` (a wind speed's
-    first point, cold alone), ``cold`` (the cold second start where a branch may change),
-    ``after Newton`` (a warm start Newton's method gave back, along the walk or in the back
-    pass), ``other`` (the retries). Returns the counts and a function that takes the wrappers
-    off again (the timed polars run without them)."""
-    counts = {"solves": 0, "iterations": 0, "kinds": {}}
-    why = ["other"]
-    wrapped = []
+    """Wrap ``vpp``'s and its spinnaker's SQP solve to count solves and SQP iterations (this
+    benchmark's instances only)."""
+    counts = {"solves": 0, "iterations": 0}
     for v in (vpp, vpp.for_sails("main+spinnaker")):
-        solve, warm, point = v._solve, v._warm, v.point
-        wrapped.append(v)
+        solve = v._solve
 
         def counted(tws, twa, x0, method="ipopt", v=v, solve=solve):
-            t = time.perf_counter()
             out = solve(tws, twa, x0, method)
-            dt = time.perf_counter() - t
             if method == "sqp":
-                its = v._sqp_buffer[0].stats()["iter_count"]
                 counts["solves"] += 1
-                counts["iterations"] += its
-                k = counts["kinds"].setdefault(why[-1], [0, 0, 0.0])
-                k[0], k[1], k[2] = k[0] + 1, k[1] + its, k[2] + dt
+                counts["iterations"] += v._sqp_buffer[0].stats()["iter_count"]
             return out
 
-        def warmed(*args, warm=warm):
-            why.append("after Newton")
-            try:
-                return warm(*args)
-            finally:
-                why.pop()
-
-        def pointed(tws, twa, x0=None, fallback=True, previous=None, point=point):
-            # the walk's first point: no start and no fallback (a retry without a start
-            # has its fallback)
-            why.append("first" if x0 is None and not fallback
-                       else "cold" if previous is not None else "other")
-            try:
-                return point(tws, twa, x0, fallback, previous)
-            finally:
-                why.pop()
-
-        v._solve, v._warm, v.point = counted, warmed, pointed
-
-    def unwrap():
-        for v in wrapped:
-            for name in ("_solve", "_warm", "point"):
-                del v.__dict__[name]          # the class' methods again
-
-    return counts, unwrap
+        v._solve = counted
+    return counts
 
 
 def _newton_counts(vpp):
@@ -109,12 +74,10 @@ def carene_polar(repeats: int = 7):
     sqp = VPP(boat, table, newton=False)
     sqp.polar(tws, twa)
     vpps = {"fast": vpp, "sqp": sqp}
-    counting = {k: _count_sqp(v) for k, v in vpps.items()}
+    counts = {k: _count_sqp(v) for k, v in vpps.items()}
     newton0 = _newton_counts(vpp)
     polars = {k: v.polar(tws, twa) for k, v in vpps.items()}    # one polar counted
-    for _, unwrap in counting.values():
-        unwrap()
-    did = {k: dict(counting[k][0]) for k in vpps}
+    did = {k: dict(counts[k]) for k in vpps}
     did["fast"].update({k: v - newton0[k] for k, v in _newton_counts(vpp).items()})
     wall, cpu = {k: [] for k in vpps}, {k: [] for k in vpps}
     for _ in range(repeats):
@@ -208,8 +171,7 @@ def main() -> None:
     ap.add_argument("--pvpp-tws", type=int, default=3)
     ap.add_argument("--before", metavar="REV", help="compare with git revision REV's VPP")
     args = ap.parse_args()
-    print(f"carene VPP, First Class 8 on the Delft hull, 9 TWS x 31 TWA  [{load_average()}; "
-          f"the reference loop {reference_loop_s():.2f} s]")
+    print(f"carene VPP, First Class 8 on the Delft hull, 9 TWS x 31 TWA  [{load_average()}]")
     polars, did, t = carene_polar()
     polar, sqp = polars["fast"], polars["sqp"]
     n = len(polar)
@@ -238,10 +200,6 @@ def main() -> None:
     print(f"    the same answers: speeds within {diff.max():.1g} kn, heel, leeway and trim "
           f"within {angles:.1g} deg, sails per point "
           f"{'the same' if (polar['sails'] == sqp['sails']).all() else 'NOT the same'}")
-    kinds = f.get("kinds", {})
-    print("    the SQP solves of the Newton-KKT path, by why (solves, iterations, ms in one "
-          "polar): " + "; ".join(f"{k} {n} ({its} iterations, {1e3 * dt:.1f} ms)"
-                                 for k, (n, its, dt) in sorted(kinds.items())))
     print("  polar time against its points (TWS x TWA grids, median of three, the fast path):")
     for m, dt in t["grow"]:
         print(f"    {m:5d} points: {dt:7.3f} s, {1e3 * dt / m:.2f} ms a point")
@@ -275,7 +233,6 @@ def main() -> None:
     if compared is not None:
         print(f"  in the before/after runs: {per / (compared[0] / n):.0f}x before, "
               f"{per / (compared[1] / n):.0f}x after")
-    print(f"  [{load_average()}; the reference loop {reference_loop_s():.2f} s]")
 
 
 if __name__ == "__main__":

@@ -132,9 +132,8 @@ class NewtonKKT:
         Z^T H Z, lam_x, checks)`` with ``k`` null-space directions, built once for each ``k``.
         The checks: max |g|, max |reduced gradient|, how far ``x + step`` leaves ``[lo,
         hi]``, how far ``x`` is inside ``[lo_m, hi_m]`` (negative: outside), the smallest
-        active bound's multiplier times its side (``active``: -1, +1, or 0 where free), the
-        basis' condition number (1-norm), and the sum of ``g``, ``lam``, ``lam_x``, ``x`` and
-        ``Z^T H Z`` (not finite where one of them is not)."""
+        active bound's multiplier times its side (``active``: -1, +1, or 0 where free), and
+        the basis' condition number (1-norm)."""
         if k not in self._steps:
             import casadi as ca
 
@@ -171,13 +170,8 @@ class NewtonKKT:
             held = ca.mmin(lam_x * act + (1.0 - side) * 1e300)
             inside = ca.mmin(ca.fmin(x - lo_m, hi_m - x))
             cond = ca.mmax(ca.sum1(ca.fabs(jb))) * ca.mmax(ca.sum1(ca.fabs(ca.solve(jb, ca.DM.eye(m)))))
-            # a sum of every output the answer is read from, NaN or infinite where any is (the
-            # maxima and minima above pass over a NaN)
-            total = ca.sum1(g) + ca.sum1(lam) + ca.sum1(lam_x) + ca.sum1(x)
-            if k:
-                total = total + ca.sum1(ca.sum2(hzz))
             diag = ca.vertcat(ca.mmax(ca.fabs(g)), rmax, ca.mmax(ca.fmax(xn - hi, lo - xn)),
-                              inside, held, cond, total)
+                              inside, held, cond)
             f = ca.Function(f"kkt_step_{k}", [x, p, pb, pn, lo, hi, act, lo_m, hi_m],
                             [g, jac.T, lam, step, ca.densify(hzz), lam_x, diag])
             buf, run = f.buffer()
@@ -186,7 +180,7 @@ class NewtonKKT:
             args = [np.zeros(n), np.zeros(self._p.numel()), np.zeros((m, n)), np.zeros((k, n))] \
                 + [np.zeros(n) for _ in range(5)]
             res = [np.zeros(m), np.zeros((m, n)), np.zeros(m), np.zeros(n), np.zeros((k, k)),
-                   np.zeros(n), np.zeros(7)]
+                   np.zeros(n), np.zeros(6)]
             for i, a in enumerate(args):
                 buf.set_arg(i, memoryview(a))
             for i, r in enumerate(res):
@@ -195,11 +189,11 @@ class NewtonKKT:
         return self._steps[k]
 
     def _layout(self, active, nonbasic_order, lbx, ubx, margin):
-        """What an active set fixes, once for each: (k, the free unknowns, which unknowns sit
-        at a bound and where (each one's active bound, its lower where free), the inputs of
-        the step's function from ``P_B^T`` on: the basic unknowns' selection, the others',
-        where an iterate has left the bounds (5 % of the range beyond; the fixed unknowns
-        never), the active set, and where a free unknown must end (``margin`` inside))."""
+        """What an active set fixes, once for each: (k, the free unknowns, those at their
+        upper and lower bounds, the inputs of the step's function from ``P_B^T`` on: the basic
+        unknowns' selection, the others', where an iterate has left the bounds (5 % of the
+        range beyond; the fixed unknowns never), the active set, and where a free unknown must
+        end (``margin`` inside))."""
         key = (active.tobytes(), nonbasic_order, lbx.tobytes(), ubx.tobytes(), margin)
         lay = self._layouts.get(key)
         if lay is None:
@@ -220,13 +214,13 @@ class NewtonKKT:
                       np.where(is_free, ubx + 0.05 * span, big), active.astype(float),
                       np.where(is_free, lbx + margin * np.maximum(1.0, np.abs(lbx)), -big),
                       np.where(is_free, ubx - margin * np.maximum(1.0, np.abs(ubx)), big))
-            lay = (k, free, active != 0, np.where(active == 1, ubx, lbx), inputs)
+            lay = (k, free, np.flatnonzero(active == 1), np.flatnonzero(active == -1), inputs)
             self._layouts[key] = lay
         return lay
 
     def solve(self, x0, p, lbx, ubx, active, *, nonbasic_order=None, tol_g: float = 1e-12,
               tol_stationarity: float = 1e-10, max_iter: int = 6, margin: float = 1e-6,
-              min_multiplier: float = 1e-8, max_changes: int = 0) -> KKTResult:
+              min_multiplier: float = 1e-8) -> KKTResult:
         """Newton's method on the KKT conditions at the active set ``active`` from ``x0``.
 
         Parameters
@@ -255,85 +249,19 @@ class NewtonKKT:
         min_multiplier : float
             The smallest bound multiplier accepted (times the size of ``c``): a smaller one is
             a degenerate bound, whose other side the guess cannot tell.
-        max_changes : int
-            How many times a rejected guess may be changed by one bound and solved again, as
-            a primal active-set method changes its working set (Nocedal & Wright, section
-            16.5): a bound whose multiplier has the wrong sign is let go (the most wrong
-            first), a free unknown that converged beyond its bound is held there, and where
-            a step would leave the box the first bound it meets is held and the iterate moved
-            to it. No active set is tried twice; the answer is verified as any other. 0: the
-            guess alone.
         """
+        n, m = self.n, self.m
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         active = np.asarray(active, int)
         nonbasic_order = None if nonbasic_order is None else tuple(nonbasic_order)
-        res, step = self._solve(x0, p, lbx, ubx, active, nonbasic_order, tol_g,
-                                tol_stationarity, max_iter, margin, min_multiplier)
-        tried = {active.tobytes()}
-        for _ in range(max_changes):
-            if res.accepted:
-                break
-            change = self._change(res, step, active, lbx, ubx, margin, min_multiplier)
-            if change is None:
-                break
-            active, x = change
-            if active.tobytes() in tried:
-                break
-            tried.add(active.tobytes())
-            res, step = self._solve(x, p, lbx, ubx, active, nonbasic_order, tol_g,
-                                    tol_stationarity, max_iter, margin, min_multiplier)
-        return res
-
-    def _change(self, res, step, active, lbx, ubx, margin, min_multiplier):
-        """The next guess after ``res`` was rejected, one bound changed: ``(active, start)``,
-        or None where the reason names no bound."""
-        x, free = res.x, active == 0
-        if res.reason.startswith("a bound's multiplier"):
-            wrong = np.where(free, np.inf, res.lam_x * active)
-            i = int(np.argmin(wrong))
-            # started 1 % of its range inside the bound it leaves: at the bound itself the
-            # model may be degenerate (the hull even in heel upright), its step outwards
-            x = x.copy()
-            x[i] -= 0.01 * active[i] * (ubx[i] - lbx[i])
-            active = active.copy()
-            active[i] = 0
-            return active, x
-        if res.reason.startswith("a free unknown at or beyond"):
-            below = np.where(free, lbx + margin * np.maximum(1.0, np.abs(lbx)) - x, -np.inf)
-            above = np.where(free, x - ubx + margin * np.maximum(1.0, np.abs(ubx)), -np.inf)
-            i = int(np.argmax(np.maximum(below, above)))
-            active = active.copy()
-            active[i] = -1 if below[i] >= above[i] else 1
-            return active, x
-        if res.reason == "left the bounds" and step is not None and np.isfinite(step).all():
-            # the fraction of the step at which each free unknown meets its bound
-            with np.errstate(divide="ignore", invalid="ignore"):
-                to = np.where(step > 0, (ubx - x) / step, np.where(step < 0, (lbx - x) / step,
-                                                                   np.inf))
-            to = np.where(free & (to < 1.0), np.maximum(to, 0.0), np.inf)
-            i = int(np.argmin(to))
-            if not np.isfinite(to[i]):
-                return None
-            held = np.where(free, np.inf, res.lam_x * active)
-            active = active.copy()
-            active[i] = 1 if step[i] > 0 else -1
-            if np.count_nonzero(active == 0) < self.m:
-                # one bound too many: the one the multipliers hold the least let go
-                active[int(np.argmin(held))] = 0
-            return active, x + to[i] * step
-        return None
-
-    def _solve(self, x0, p, lbx, ubx, active, nonbasic_order, tol_g, tol_stationarity,
-               max_iter, margin, min_multiplier):
-        """One guess' Newton iteration and its verification: (result, the last step)."""
-        n, m = self.n, self.m
         self.counts["tried"] += 1
-        k, free, fixed, at, inputs = self._layout(active, nonbasic_order, lbx, ubx, margin)
-        x = np.where(fixed, at, np.asarray(x0, float))        # the active bounds' unknowns there
+        k, free, up, down, inputs = self._layout(active, nonbasic_order, lbx, ubx, margin)
+        x = np.array(x0, float)
+        x[up], x[down] = ubx[up], lbx[down]
         if len(free) < m:
             self.last_reason = "more active bounds than the equalities leave"
             return KKTResult(x, np.full(m, np.nan), np.zeros(n), np.full(m, np.nan), 0, False,
-                             self.last_reason), None
+                             self.last_reason)
         entry = self._step(k)
         buf, run, args, (g, jac, lam, step, hzz, lam_x, diag), last = entry
         xa = args[0]
@@ -346,31 +274,11 @@ class NewtonKKT:
         reason = None
         ret, inf = buf.ret, np.inf
         xa[:] = x                       # the iterate, updated in place
-        taken, cuts = None, 0
         while True:
             run()
-            gmax, rmax, excess, inside, held, cond, total = diag.tolist()
+            gmax, rmax, excess, inside, held, cond = diag.tolist()
             if ret() != 0:
                 reason = "singular basis or reduced Hessian"
-                if taken is not None and (np.any(xa < lbx) or np.any(xa > ubx)):
-                    # the last step took an unknown past its bound, where the functions are
-                    # not defined (the hull's heel below upright): taken again only to 99 %
-                    # of the way to the bound (the fraction to the boundary of interior
-                    # methods), twice at most; from the bound itself, that step left the
-                    # bounds
-                    xa -= taken
-                    with np.errstate(divide="ignore", invalid="ignore"):
-                        to = np.where(taken > 0, (ubx - xa) / taken,
-                                      np.where(taken < 0, (lbx - xa) / taken, np.inf))
-                    cut = float(np.min(np.where(to < 1.0, to, np.inf)))
-                    if cuts < 2 and it < max_iter and cut > 1e-3:
-                        cuts += 1
-                        taken *= 0.99 * cut
-                        xa += taken
-                        it += 1
-                        continue
-                    step[:] = taken
-                    reason = "left the bounds"
                 break
             if gmax <= tol_g and rmax <= tol_stationarity:
                 break
@@ -383,16 +291,15 @@ class NewtonKKT:
             if excess > 0.0:            # far outside the box (a table's edge): not coming back
                 reason = "left the bounds"
                 break
-            taken = step.copy()
             xa += step
             it += 1
         self.counts["steps"] += it
         x = xa.copy()
-        # CasADi's mmax and mmin pass over a NaN: the diagnostics can read converged where a
-        # balance or a multiplier is not a number. One sum for all, in the step's function (a
-        # NaN or an infinity in any makes it NaN or infinite; finite values of these sizes do
-        # not overflow it)
-        if reason is None and not -inf < total < inf:
+        if reason is None and not (np.isfinite(g).all() and np.isfinite(lam).all()
+                                   and np.isfinite(lam_x).all() and np.isfinite(x).all()
+                                   and np.isfinite(hzz).all()):
+            # CasADi's mmax and mmin pass over a NaN: the diagnostics can read converged
+            # where a balance or a multiplier is not a number
             reason = "not finite"
         if reason is None:
             if not inside >= 0.0:
@@ -410,4 +317,4 @@ class NewtonKKT:
         if reason is None:
             self.counts["accepted"] += 1
         return KKTResult(x, lam.copy(), lam_x.copy(), g.copy(), it, reason is None,
-                         self.last_reason), step.copy()
+                         self.last_reason)

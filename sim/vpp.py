@@ -746,10 +746,6 @@ class VPP:
     hull : HullTable
     """
 
-    #: how many times a warm start's rejected active set is changed by one bound and solved
-    #: again by Newton's method before SQP (:meth:`carene.sim.kkt.NewtonKKT.solve`)
-    KKT_CHANGES = 3
-
     def __init__(self, boat, hull: HullTable, sail_set: str = "main+jib", spinnaker: bool = True,
                  newton: bool = True):
         import casadi as ca
@@ -897,37 +893,30 @@ class VPP:
         return dict(self._kkt.counts) if self._kkt is not None else {
             "tried": 0, "accepted": 0, "steps": 0}
 
-    def _warm(self, tws, twa_rad, x0, guess, second_guess=None):
+    def _warm(self, tws, twa_rad, x0, guess):
         """A warm start's solve: Newton's method on the KKT conditions at the active set of
         ``guess`` (:class:`carene.sim.kkt.NewtonKKT`), accepted only where it verifies as a
         strict local optimum of this point's NLP (balances to 1e-12 of ``force_scale``, free
         unknowns inside their bounds, the bounds' multipliers signed to hold them, the reduced
         Hessian positive definite); anything else, and with ``newton`` off, SQP from ``x0``
         as before. The answer is then SQP's or a verified optimum of the same NLP; on the
-        default polar the two agree to 6e-11 kn but at one point, where the path finds the
-        faster of two optima (``tests/test_vpp.py``). ``second_guess``: the bounds to start
-        from where ``guess`` sits at more than the balances leave free."""
+        default polar the two agree to 6e-11 kn (``tests/test_vpp.py``)."""
         if not self.newton:
             return self._solve(tws, twa_rad, x0, "sqp")
-        if self._kkt is None:
-            from .kkt import NewtonKKT, active_set
+        from .kkt import NewtonKKT, active_set
 
+        if self._kkt is None:
             c = np.zeros(N_UNKNOWNS)
             c[0] = -1.0                  # minimise -V
             self._kkt = NewtonKKT(self._nlp["x"], self._nlp["p"], self._nlp["g"], c,
                                   jacobian=self._gj)
             # the bounds converted once, as the SQP's are
             self._kkt_bounds = np.array(self.lbx, float), np.array(self.ubx, float)
-            self._active_set = active_set
         lbx, ubx = self._kkt_bounds
-        active = self._active_set(guess, lbx, ubx)
-        if second_guess is not None and np.count_nonzero(active) > N_UNKNOWNS - N_BALANCES:
-            active = self._active_set(second_guess, lbx, ubx)
-        res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active,
+        res = self._kkt.solve(x0, (tws, twa_rad), lbx, ubx, active_set(guess, lbx, ubx),
                               # the null space's coordinates: the sails' trim and the crew
                               # first (with them held, the balances fix the boat's state)
-                              nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0),
-                              max_changes=self.KKT_CHANGES)
+                              nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
         if not res.accepted:
             return self._solve(tws, twa_rad, x0, "sqp")
         return res.x, True, "Newton-KKT: converged", res.g * self.force_scale
@@ -1002,9 +991,7 @@ class VPP:
         cold = [0.4 * tws_mps + 0.5, 8.0, 2.0, 0.0, 1.0, 1.0, 1.0, self.hull.box["trim_ref_deg"]]
         starts = [cold] + ([x0] if x0 is not None else [])
         if x0 is not None and previous is not None:
-            # the predictor's bounds, or the previous point's where the predictor ran into
-            # more than the balances leave free
-            warm = self._warm(tws_mps, twa, x0, x0, previous)
+            warm = self._warm(tws_mps, twa, x0, x0)
             tries = [warm]
             if not warm[1] or self._branch_may_change(previous, warm[0]):
                 tries.append(self._solve(tws_mps, twa, cold, "sqp"))

@@ -81,75 +81,10 @@ def test_active_set():
     assert list(active_set([1.0, 0.5, 0.0, 1e-9], [0.0] * 4, [1.0] * 4)) == [1, 0, -1, -1]
 
 
-def test_wrong_bounds_changed_one_at_a_time_by_hand():
-    # x0 = (1 + 2p) x1 - x1^2 maximised on 0 <= x1 <= 1 (x2 = -x1^2 / 2 + p x1): its peak
-    # x1 = 1/2 + p, inside for p = 0, beyond the upper bound for p > 1/2 (then x1 = 1,
-    # x0 = 2p, the bound's multiplier dx0/dx1 = 1 + 2p - 2 = 2p - 1).
-    interior = _nlp(lambda x1, p: -0.5 * x1 ** 2 + p * x1)
-    # guessed at the upper bound with p = 0: its multiplier -1 holds it the wrong way; let
-    # go, Newton finds x1 = 1/2
-    r = interior.solve([0.0, 0.9, 0.0], [0.0], LBX, UBX, [0, 1, 0], nonbasic_order=(1,))
-    assert not r.accepted and "multiplier" in r.reason         # the guess alone
-    before = dict(interior.counts)
-    r = interior.solve([0.0, 0.9, 0.0], [0.0], LBX, UBX, [0, 1, 0], nonbasic_order=(1,),
-                       max_changes=3)
-    assert r.accepted, r.reason
-    assert r.x == pytest.approx([0.25, 0.5, -0.125], abs=1e-9)
-    assert interior.counts["tried"] == before["tried"] + 2     # the guess, one change
-    # p = 0.8: from x1 = 1/2 the (exact) Newton step goes to 1.3, 30 % of the range beyond
-    # the bound: the bound it meets is held, x1 = 1, x0 = 1.6, multiplier 0.6
-    r = interior.solve([0.0, 0.5, 0.0], [0.8], LBX, UBX, [0, 0, 0], nonbasic_order=(1,))
-    assert not r.accepted and r.reason == "left the bounds"
-    r = interior.solve([0.0, 0.5, 0.0], [0.8], LBX, UBX, [0, 0, 0], nonbasic_order=(1,),
-                       max_changes=3)
-    assert r.accepted, r.reason
-    assert r.x == pytest.approx([1.6, 1.0, 0.3], abs=1e-12)
-    assert r.lam_x == pytest.approx([0.0, 0.6, 0.0], abs=1e-9)
-    # p = 0.52: the peak 1.02 is within the box's 5 % margin, Newton converges there, beyond
-    # the bound: held at it, x0 = 1.04, multiplier 0.04
-    r = interior.solve([0.0, 0.5, 0.0], [0.52], LBX, UBX, [0, 0, 0], nonbasic_order=(1,),
-                       max_changes=3)
-    assert r.accepted, r.reason
-    assert r.x[:2] == pytest.approx([1.04, 1.0], abs=1e-12)
-    assert r.lam_x[1] == pytest.approx(0.04, abs=1e-9)
-    # no active set is tried twice: x0 = x1 + 2 x1^2 rises on [0, 1], but guessed at the
-    # lower bound (multiplier wrong) and let go, Newton heads for its stationary point
-    # x1 = -1/4 (a maximum of -x0), is stopped at the lower bound again: given up
-    square = _nlp(lambda x1, p: x1 ** 2)
-    before = dict(square.counts)
-    r = square.solve([0.0, 0.0, 0.0], [0.0], LBX, UBX, [0, -1, 0], nonbasic_order=(1,),
-                     max_changes=5)
-    assert not r.accepted
-    assert square.counts["tried"] - before["tried"] == 2
-
-
-def test_a_step_past_a_bound_where_the_model_breaks_holds_the_bound():
-    # x2 = -x1^2 / 2 + p x1 for x1 >= 0 and 0 below (the model of a table that ends at its
-    # bound, as the hull's heel below upright): x0 = (1 + 2p) x1 - x1^2 falls from x1 = 0
-    # for p = -0.54, the optimum is the lower bound, multiplier 1 + 2p = -0.08. Guessed free
-    # from x1 = 0 (x2 the null space's coordinate), the first step goes below 0, where the
-    # basis' column of x1 vanishes (singular): that step left the bounds, and with changes
-    # the bound it crossed is held: the optimum. (Before, "singular basis" either way.)
-    x, p = ca.MX.sym("x", 3), ca.MX.sym("p", 1)
-    g = ca.vertcat(x[0] - x[1] - 2.0 * x[2],
-                   x[2] - ca.if_else(x[1] >= 0, -0.5 * x[1] ** 2 + p * x[1], 0.0))
-    kkt = NewtonKKT(x, p, g, [-1.0, 0.0, 0.0])
-    r = kkt.solve([0.0, 0.0, 0.0], [-0.54], LBX, UBX, [0, 0, 0], nonbasic_order=(2,))
-    assert not r.accepted and r.reason == "left the bounds"
-    assert r.x[1] >= 0.0                                  # the iterate before that step
-    r = kkt.solve([0.0, 0.0, 0.0], [-0.54], LBX, UBX, [0, 0, 0], nonbasic_order=(2,),
-                  max_changes=3)
-    assert r.accepted, r.reason
-    assert r.x == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
-    assert r.lam_x == pytest.approx([0.0, -0.08, 0.0], abs=1e-12)
-
-
-def test_vpp_changes_a_wrong_guess_and_falls_back_to_sqp_without(vpp, monkeypatch):
+def test_vpp_falls_back_to_sqp_on_a_wrong_guess(vpp):
     # The default boat at 10 kn, 60 deg sails with the crew on the rail (crew = 1): guessed
-    # in (crew = 0, its lower bound), Newton converges with the crew held in and the bound's
-    # multiplier says the boat wants it out. With no change allowed the point is SQP's; with
-    # them (the VPP's default), the bound is let go, the crew goes out to the rail, held
-    # there, and the verified answer is SQP's.
+    # in (crew = 0, its lower bound), Newton converges with the crew held in, the bound's
+    # multiplier says the boat wants it out, and the point is SQP's.
     from carene.sim.vpp import KNOT, VPP
 
     tws, twa = 10.0 * KNOT, np.radians(60.0)
@@ -158,11 +93,6 @@ def test_vpp_changes_a_wrong_guess_and_falls_back_to_sqp_without(vpp, monkeypatc
     assert abs(x[6] - 1.0) < 1e-9
     wrong = x.copy()
     wrong[6] = 0.0
-    fresh = VPP(vpp.boat, vpp.hull)
-    xc, okc, status, _ = fresh._warm(tws, twa, x, wrong)
-    assert okc and status == "Newton-KKT: converged" and np.abs(xc - x).max() < 1e-6
-    assert fresh.newton_counts["accepted"] == 1 and fresh.newton_counts["tried"] >= 2
-    monkeypatch.setattr(VPP, "KKT_CHANGES", 0)
     before = vpp.newton_counts
     xw, okw, status, _ = vpp._warm(tws, twa, x, wrong)
     assert okw and status.startswith("SQP") and np.abs(xw - x).max() < 1e-6

@@ -613,8 +613,8 @@ def test_main_and_jib_solved_where_the_spinnaker_fails_after_it_stopped(vpp, mon
 
     warm = spin._warm
 
-    def failing_warm(tws, twa_rad, x0, *guesses):       # the Newton-KKT fast path fails too
-        x, ok, status, g = warm(tws, twa_rad, x0, *guesses)
+    def failing_warm(tws, twa_rad, x0, previous):      # the Newton-KKT fast path fails too
+        x, ok, status, g = warm(tws, twa_rad, x0, previous)
         return x, ok and np.degrees(twa_rad) < 160.0, status, g
 
     monkeypatch.setattr(spin, "_solve", failing)
@@ -638,40 +638,17 @@ def test_a_polar_prints_nothing(vpp, capfd):
 
 def test_newton_fast_path_gives_sqps_polar(vpp):
     # The default polar (9 TWS x 31 TWA) with the warm starts' verified Newton-KKT path and
-    # with SQP alone: the same speed at every point (to 1e-6 kn; 6e-11 measured) but one,
-    # the same sails, every point converged, heel, leeway and trim within 1e-4 deg (SQP's own
-    # dual tolerance: 6e-6 measured). The path answers most points, so this tests it.
-    # The one point: 20 kn, 120 deg under spinnaker has two optima, depowered with the flat
-    # at its limit and the reef eased (SQP's from its warm start, 9.4288 kn) or reefed to
-    # the limit and flattened (9.4365 kn): the fast path's change of the predictor's bounds
-    # (`kkt.NewtonKKT.solve`'s ``max_changes``) finds the faster; both verify as strict local
-    # optima of the point's NLP.
-    from carene.sim.kkt import active_set
-
+    # with SQP alone: the same speed at every point (to 1e-6 kn; 6e-11 measured), the same
+    # sails, every point converged, heel, leeway and trim within 1e-4 deg (SQP's own dual
+    # tolerance: 6e-6 measured). The path answers most points, so this tests it.
     tws, twa = list(np.arange(4.0, 22.0, 2.0)), list(np.linspace(30.0, 180.0, 31))
     fast = vpp.polar(tws, twa)
     sqp = VPP(vpp.boat, vpp.hull, newton=False).polar(tws, twa)
     assert fast["converged"].all() and sqp["converged"].all() and len(fast) == 279
-    gain = fast["speed_kn"].to_numpy() - sqp["speed_kn"].to_numpy()
-    moved = np.abs(gain) > 1e-6
-    assert np.abs(gain[~moved]).max() < 1e-6
-    assert list(zip(fast["tws_kn"][moved], fast["twa_deg"][moved])) == [(20.0, 120.0)]
-    assert 0.005 < gain[moved][0] < 0.01
+    assert np.abs(fast["speed_kn"] - sqp["speed_kn"]).max() < 1e-6
     assert (fast["sails"] == sqp["sails"]).all()
     for c in ("heel_deg", "leeway_deg", "trim_deg"):
-        assert np.abs(fast[c][~moved] - sqp[c][~moved]).max() < 1e-4, c
-    cols = ["speed_kn", "heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew",
-            "trim_deg"]
-    kite = vpp.for_sails("main+spinnaker")
-    lbx, ubx = np.array(kite.lbx), np.array(kite.ubx)
-    for polar, at_limit in ((sqp, 5), (fast, 4)):      # flat held, reef held
-        x = polar.loc[moved, cols].to_numpy()[0] * np.r_[KNOT, np.ones(7)]
-        bounds = active_set(x, lbx, ubx)
-        assert bounds[at_limit] == 1 and bounds[9 - at_limit] == 0
-        kite._warm(20.0 * KNOT, np.radians(120.0), x, x)      # builds the Newton-KKT path
-        r = kite._kkt.solve(x, (20.0 * KNOT, np.radians(120.0)), lbx, ubx, bounds,
-                            nonbasic_order=(5, 4, 6, 1, 7, 3, 2, 0))
-        assert r.accepted and abs(r.x[0] - x[0]) < 1e-9 * x[0], r.reason
+        assert np.abs(fast[c] - sqp[c]).max() < 1e-4, c
     assert (fast["status"] == "Newton-KKT: converged").sum() > 200
     assert not sqp["status"].str.startswith("Newton").any()
 
