@@ -34,11 +34,8 @@ import json
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from carene.doe.factors import CAMPAIGN_FACTORS, Factor
-from carene.doe.schedule import in_block
-from .checks import unflagged
 from .effects import EffectsFit, fit_effects, fit_effects_many
 
 __all__ = ["ErrorTable", "error_table", "error_tables", "FittedHull", "HullPhysics", "SCHEMA",
@@ -58,6 +55,34 @@ CHECKSUM_KEY = "content_sha256"
 NEGATIVE_CT_SHARE = 0.1
 
 
+class _Frame:
+    """A dataclass field holding a DataFrame, set to one or to its columns (a dict of
+    equal-length lists or arrays, what a hull file holds): the DataFrame is made from them
+    when the field is first read. So a hull file loads without pandas (0.19 s to import),
+    which ``carene simulate`` never needs; the field reads as the same DataFrame as ever."""
+
+    def __init__(self, default=AttributeError):
+        self.default = default
+
+    def __set_name__(self, owner, name):
+        self.key = "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:        # the dataclass asks for the field's default
+            if self.default is AttributeError:
+                raise AttributeError(self.key[1:])
+            return self.default
+        value = obj.__dict__[self.key]
+        if isinstance(value, dict):
+            import pandas as pd
+
+            value = obj.__dict__[self.key] = pd.DataFrame(value)
+        return value
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.key] = value
+
+
 @dataclass(frozen=True)
 class ErrorTable:
     """The error table of one response: rows are statistics, columns the model orders."""
@@ -66,8 +91,8 @@ class ErrorTable:
     normalisation: str          # "relative" or "range"
     range_: float
     precision: float | None
-    in_sample: pd.DataFrame
-    cross_validated: pd.DataFrame
+    in_sample: pd.DataFrame = _Frame()           # (set to its columns: made when read)
+    cross_validated: pd.DataFrame = _Frame()
     folds: int
     saturated: tuple[bool, ...]
 
@@ -81,8 +106,8 @@ class ErrorTable:
     def from_dict(cls, d: dict) -> "ErrorTable":
         """Back from :meth:`to_dict` (a hull file's ``error_table``)."""
         return cls(d.get("response", ""), d["normalisation"], float(d.get("range", 1.0)),
-                   d.get("precision"), pd.DataFrame(d["in_sample"]),
-                   pd.DataFrame(d["cross_validated"]), int(d["folds"]),
+                   d.get("precision"), _columns(d["in_sample"]),
+                   _columns(d["cross_validated"]), int(d["folds"]),
                    tuple(bool(v) for v in d.get("saturated", ())))
 
     def summary(self) -> str:
@@ -206,10 +231,29 @@ def error_tables(factors, x, ys, order: int, symmetry, groups=None, folds: int =
             sat[r].append(fits[r].saturated)
             cvs[r][o] = _stats(ys[r], pred[r], norm[r], rng[r])
     label = {1: "main effects", 2: "+ order 2", 3: "+ order 3"}
+    import pandas as pd
+
     to_frame = lambda d: pd.DataFrame({label[o]: v for o, v in d.items()})  # noqa: E731
     n_folds = int(len(np.unique(fold)))
     return {r: ErrorTable(r, norm[r], rng[r], prec[r], to_frame(ins[r]), to_frame(cvs[r]),
                           n_folds, tuple(sat[r])) for r in names}
+
+
+def _columns(d):
+    """A table as a hull file holds it, ``{column: values}`` (values a list of numbers, or
+    an object of them by row label), kept as it is for :class:`_Frame` to make its
+    DataFrame when read, where ``pandas.DataFrame`` cannot refuse it (every column an
+    object, or every one a list of one length); else that DataFrame made now, so that a
+    malformed table is refused when the file is read, as it was."""
+    if isinstance(d, dict) and d:
+        kinds = {type(v) for v in d.values()}
+        if kinds == {dict}:
+            return d
+        if kinds <= {list, np.ndarray} and len({len(v) for v in d.values()}) == 1:
+            return d
+    import pandas as pd
+
+    return pd.DataFrame(d)
 
 
 def _factor_json(f: Factor) -> dict:
@@ -336,7 +380,7 @@ class FittedHull:
     upright_curve: dict | None = None
     physics: HullPhysics | None = None
     residuals: dict = field(default_factory=dict)
-    runs: pd.DataFrame | None = None
+    runs: pd.DataFrame | None = _Frame(None)     # (set to its columns: made when read)
     configurations: int = 0
     parameters: int = 0
     order_asked: int = 0
@@ -346,6 +390,8 @@ class FittedHull:
     # ------------------------------------------------------------------ prediction
     def predict(self, x, responses=None) -> pd.DataFrame:
         """Every response at points given by factor columns (mapping or DataFrame)."""
+        import pandas as pd
+
         responses = responses or list(self.models)
         return pd.DataFrame({r: self.models[r].predict(x) for r in responses})
 
@@ -524,10 +570,12 @@ class FittedHull:
         # Versions 1 and 2 named ship-scale levels as the model's: read as version 3 names them.
         rename = SHIP_COLUMNS if version < 3 and d["scale"] == "ship" else {}
         factor_from = lambda f: _factor_from(f, rename)  # noqa: E731
-        runs = None
+        runs = n_runs = None
         if isinstance(d.get("runs"), dict):
-            runs = pd.DataFrame({rename.get(k, k): np.asarray(v, float)
-                                 for k, v in d["runs"].items()})
+            # its columns (the DataFrame is made when first read: see _Frame)
+            runs = _columns({rename.get(k, k): np.asarray(v, float)
+                             for k, v in d["runs"].items()})
+            n_runs = len(next(iter(runs.values()))) if runs else 0
         models, units, tables, residuals = {}, {}, {}, {}
         if not isinstance(d.get("responses"), dict) or not d["responses"]:
             raise ValueError("the hull file has no responses")
@@ -547,10 +595,10 @@ class FittedHull:
             m.tested_rank = int(r.get("tested_rank", 0))
             m.tested_configurations = int(r.get("tested_configurations", 0))
             _check_tables(m)
-            if runs is not None and len(observed) == len(runs):
+            if runs is not None and len(observed) == n_runs:
                 # The runs as they were fitted: fitted values and the codes behind the
                 # variance shares come back with them.
-                m._fit_codes = np.stack([f.codes(runs[f.column].to_numpy())
+                m._fit_codes = np.stack([f.codes(np.asarray(runs[f.column]))
                                          for f in factors], axis=1)
                 m.fitted = m.grid()[tuple(m._fit_codes.T)]
             _check_sign(m, getattr(m, "fitted", None))
@@ -747,6 +795,12 @@ def upright_curve(frame: pd.DataFrame, scale: str = "ship") -> dict | None:
     need = {"flag", "speed_mps" + suffix, ct_col}
     if not need <= set(frame.columns) or not {"block", "change"} & set(frame.columns):
         return None
+    import pandas as pd
+
+    from carene.doe.schedule import in_block
+
+    from .checks import unflagged
+
     use = in_block(frame, "upright curve") & unflagged(frame)
     if use.sum() < 4:
         return None

@@ -510,6 +510,7 @@ def simulate_race(
     a little to windward; prints the distance it gains to windward."""
     import time
 
+    from carene.columns import columns_csv
     from carene.sim.control import SimulationError
     from carene.sim.race import paper_race
 
@@ -537,8 +538,11 @@ def simulate_race(
                          {"tws_kn": tws, "duration_s": duration, "windward_m": windward,
                           "separation": separation, "interaction": interaction, "k": k,
                           "final_lead_m": race.final_lead_m}) if out is not None else None
-    write([(out, to_csv(race.result.tracks) if out is not None else None), (meta_out, meta),
-           (plot, figure(plot, "race_tracks", race.result.tracks, race.lead))],
+    # the tracks' CSV from their columns (pandas' own bytes, without importing it: 0.19 s)
+    tracks_csv = columns_csv(race.result.columns) if out is not None else None
+    write([(out, tracks_csv), (meta_out, meta),
+           (plot, None if plot is None else figure(plot, "race_tracks", race.result.tracks,
+                                                    race.lead))],
           force, inputs=[boat_toml, hull_json])
     # the vortex's model said beside the mode: the lifting line and the paper's point vortex
     # give different leads

@@ -85,13 +85,11 @@ def apparent_wind(tws, twa_rad, speed, heel_rad, ca=np):
     return aws, awa, aws_e, awa_e
 
 
-@lru_cache(maxsize=None)
-def _read(name):
-    import pandas as pd
+def _read(name) -> dict:
+    """An embedded table as columns (the numbers pandas' ``read_csv`` reads, without it)."""
+    from carene.columns import read_data_columns
 
-    from carene.data import read_text
-
-    return pd.read_csv(io.StringIO(read_text(name)))
+    return read_data_columns(name)
 
 
 @lru_cache(maxsize=None)
@@ -103,19 +101,19 @@ def sail_tables(table: str = "high"):
     linear interpolation stalled the VPP where an optimum sat on one (a fitted hull at TWS
     16 kn, TWA 35 deg); the cubic moves the default polar by 0.004 % on average, 0.09 % at
     most."""
-    import pandas as pd
-
-    t = _read("orc_sail_coefficients_from_python_vpp.csv")
+    a, b = (_read(f"orc_{n}_coefficients_from_python_vpp.csv") for n in ("sail", "spinnaker"))
+    t = {c: np.concatenate([a[c], b[c]]) for c in a}
     out = {}
-    t = pd.concat([t, _read("orc_spinnaker_coefficients_from_python_vpp.csv")])
     for sail in ("main", "jib", "spinnaker"):
-        s = t[(t["sail"] == sail) & (t["table"] == table)].sort_values("awa_deg")
+        rows = np.flatnonzero((t["sail"] == sail) & (t["table"] == table))
+        # by angle, ties in the files' order (a stable sort; the files hold none)
+        rows = rows[np.argsort(t["awa_deg"][rows], kind="stable")]
         out[sail] = PiecewisePolynomial.interpolating(
-            s["awa_deg"].to_numpy(float), s[["cl", "cd"]].to_numpy(float), degree=3)
-        out[f"{sail}_kp"] = float(s["kp"].iloc[0])
+            t["awa_deg"][rows], np.column_stack([t["cl"][rows], t["cd"][rows]]), degree=3)
+        out[f"{sail}_kp"] = float(t["kp"][rows[0]])
     k = _read("orc_effective_height_factor_from_python_vpp.csv")
     out["kheff"] = PiecewisePolynomial.interpolating(
-        k["awa_deg"].to_numpy(float), k[["kheff"]].to_numpy(float), degree=3)
+        np.asarray(k["awa_deg"], float), np.asarray(k["kheff"], float)[:, None], degree=3)
     out["fcdmult"] = _monotone_cubic(_read("orc_fcdmult_from_python_vpp.csv"), "flat", "fcdmult")
     return out
 
@@ -125,7 +123,7 @@ def _monotone_cubic(t, x_col, y_col) -> PiecewisePolynomial:
     (fcdmult rises from 1.004 to 1.06 between flat 0.95 and 1), smooth for the optimiser."""
     from carene.sim.splines import PchipInterpolator
 
-    pp = PchipInterpolator(t[x_col].to_numpy(float), t[y_col].to_numpy(float))
+    pp = PchipInterpolator(np.asarray(t[x_col], float), np.asarray(t[y_col], float))
     return PiecewisePolynomial(tuple(pp.x), pp.c.T[:, :, None].copy())
 
 

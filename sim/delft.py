@@ -82,7 +82,6 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
-import pandas as pd
 from carene.sim.splines import PchipInterpolator
 
 from carene.fits.friction import ittc1957
@@ -112,18 +111,19 @@ FORCE_COLUMNS = ["drag_N", "side_force_N", "heel_moment_Nm", "pitch_moment_Nm",
                  "yaw_moment_Nm", "sinkage_mm"]
 
 
+def _table(name: str) -> dict:
+    """An embedded coefficient table as columns (:func:`carene.columns.read_data_columns`:
+    the numbers pandas' ``read_csv`` reads, without importing pandas)."""
+    from carene.columns import read_data_columns
+
+    return read_data_columns(name)
+
+
 @lru_cache(maxsize=None)
-def _table(name: str) -> pd.DataFrame:
-    from carene.data import read_text
-    import io
-
-    return pd.read_csv(io.StringIO(read_text(name)))
-
-
 def _fn_interp(name: str, x_col: str, scale: float = 1.0):
     t = _table(name)
-    x = t[x_col].to_numpy(float)
-    y = t.drop(columns=[x_col]).to_numpy(float) * scale
+    x = np.asarray(t[x_col], float)
+    y = np.column_stack([t[c] for c in t if c != x_col]).astype(float) * scale
     return x, PchipInterpolator(x, y, axis=0, extrapolate=False)
 
 
@@ -326,9 +326,9 @@ class DelftHull:
     def _wetted_heel_factor(self, heel_deg, tc):
         g = self.geometry
         t = _table("dsyhs_ks1998_heeled_wetted_area_coefficients.csv")
-        h = np.r_[0.0, t["heel_deg"].to_numpy(float)]
+        h = np.r_[0.0, np.asarray(t["heel_deg"], float)]
         b_t = g.bwl_m / tc
-        s = t[["s0", "s1", "s2", "s3"]].to_numpy(float)
+        s = np.column_stack([t[c] for c in ("s0", "s1", "s2", "s3")]).astype(float)
         ah = np.abs(np.asarray(heel_deg, float))
         ah_b, bt_b = np.broadcast_arrays(ah, b_t)
         vals = np.stack([np.zeros_like(bt_b)] + [s[i, 0] + s[i, 1] * bt_b + s[i, 2] * bt_b**2
@@ -343,8 +343,9 @@ class DelftHull:
     def _effective_draft(self, fn, heel_deg, tc, t_total):
         g = self.geometry
         t = _table("dsyhs_ks1998_effective_draft_coefficients.csv")
-        h = t["heel_deg"].to_numpy(float)
-        coef = PchipInterpolator(h, t.drop(columns=["heel_deg"]).to_numpy(float), axis=0)
+        h = np.asarray(t["heel_deg"], float)
+        coef = PchipInterpolator(h, np.column_stack([t[c] for c in t if c != "heel_deg"])
+                                 .astype(float), axis=0)
         c = coef(np.clip(np.abs(heel_deg), h[0], h[-1]))
         r = tc / t_total
         te_t = c[..., 0] * r + c[..., 1] * r**2 + c[..., 2] * g.bwl_m / tc + c[..., 3] * g.keel_tip_root_ratio
@@ -418,8 +419,9 @@ class DelftHull:
 
     # ---------------------------------------------------------------- the whole torsor
     def forces(self, speed_mps, heel_deg, trim_deg, leeway_deg, displacement_kg,
-               water: Water, rudder_deg=0.0) -> pd.DataFrame:
-        """The six measured quantities and their components, one row per point.
+               water: Water, rudder_deg=0.0):
+        """The six measured quantities and their components, one row per point (a
+        DataFrame of :meth:`force_columns`).
 
         Parameters
         ----------
@@ -430,6 +432,15 @@ class DelftHull:
         rudder_deg : array_like
             Rudder angle (0 in the tank).
         """
+        import pandas as pd
+
+        return pd.DataFrame(self.force_columns(speed_mps, heel_deg, trim_deg, leeway_deg,
+                                               displacement_kg, water, rudder_deg))
+
+    def force_columns(self, speed_mps, heel_deg, trim_deg, leeway_deg, displacement_kg,
+                      water: Water, rudder_deg=0.0) -> dict:
+        """:meth:`forces` as ``{column: array}`` (the hull table's tabulation reads a few
+        columns of fifty thousand points: the same numbers without a DataFrame's copy)."""
         g = self.geometry
         v, heel, trim, lee, disp, rud = np.broadcast_arrays(
             *(np.atleast_1d(np.asarray(a, float)) for a in (speed_mps, heel_deg, trim_deg, leeway_deg,
@@ -484,7 +495,7 @@ class DelftHull:
         pitch = drag * 0.5 * tc - rho * GRAVITY * i_l * np.radians(trim - theta_dyn)
         sinkage = 0.04 * fn**2 * g.lwl_m * (1.0 + 0.3 * np.sin(heel_rad) ** 2)
 
-        return pd.DataFrame({
+        return {
             "drag_N": drag, "side_force_N": side, "heel_moment_Nm": heel_moment,
             "pitch_moment_Nm": pitch, "yaw_moment_Nm": yaw_moment, "sinkage_mm": sinkage * 1e3,
             "friction_N": r_friction, "residuary_upright_N": r_upright, "residuary_heel_N": r_heel,
@@ -494,4 +505,4 @@ class DelftHull:
             "canoe_yaw_moment_Nm": l_h * x_h,
             "wetted_area_m2": area, "froude": fn, "reynolds": v * g.lwl_m / nu, "cf": cf,
             "keel_cf": cf_keel, "rudder_cf": cf_rudder,
-        })
+        }

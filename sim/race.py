@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from .control import ApparentWindHold, SimulationError, tack_schedule
 from .interaction import Interaction
@@ -42,11 +41,12 @@ def upwind_target(vpp, tws_kn: float, twa_deg=None) -> dict:
     Where the optimisation does not converge the scan's best point is given, with
     ``optimised`` False."""
     twa_deg = np.arange(30.0, 61.0, 5.0) if twa_deg is None else np.asarray(twa_deg, float)
-    polar = vpp.polar([tws_kn], twa_deg)
-    ok = polar[polar["converged"]]
-    if ok.empty:
+    ok = [r for r in _polar_rows(vpp, [tws_kn], twa_deg) if r["converged"]]
+    if not ok:
         raise SimulationError(f"the VPP found no upwind equilibrium at {tws_kn:g} kn")
-    start_twa = float(ok.loc[ok["vmg_kn"].idxmax(), "twa_deg"])
+    # the first of the fastest to windward (as pandas' idxmax took it; NaN never the best)
+    vmg = np.array([r["vmg_kn"] for r in ok], float)
+    start_twa = float(ok[int(np.nanargmax(vmg))]["twa_deg"])
     start = vpp.point(tws_kn * KNOT, start_twa)
     best = vpp.best_vmg_point(tws_kn * KNOT, start["_x"], start_twa, upwind=True) \
         if start["converged"] else start
@@ -57,6 +57,27 @@ def upwind_target(vpp, tws_kn: float, twa_deg=None) -> dict:
     best["optimised"] = optimised
     best["instrument_awa_deg"] = best["awa_deg"] - best["leeway_deg"]
     return best
+
+
+def _polar_rows(vpp, tws_kn, twa_deg) -> list:
+    """The rows of ``vpp.polar(tws_kn, twa_deg)`` (dicts), the same points solved the same
+    way, without making its table: the polar's rows pass through its ``_frame`` (the one
+    place it uses pandas, 0.19 s to import for a scan of seven points), which is stood in
+    for on this instance while the scan runs."""
+    rows = []
+
+    def keep(found):
+        rows.extend(found)
+        return None
+
+    vpp._frame = keep
+    try:
+        table = vpp.polar(tws_kn, twa_deg)
+    finally:
+        del vpp._frame
+    if table is not None:          # a polar that made its table another way
+        return table.to_dict("records")
+    return rows
 
 
 def steady_initial_state(point: dict, tack: int, wind_from_deg: float = 0.0) -> dict:
@@ -113,34 +134,60 @@ def check_helm(boat, table, target: dict, tws_kn: float, gain: float,
     return growth
 
 
-def windward_lead(result: SimResult, leader: str, other: str) -> pd.DataFrame:
-    """The ``leader``'s lead to windward over ``other`` against time (and its gain)."""
-    return windward_lead_from_tracks(result.tracks, leader, other)
+def windward_lead(result: SimResult, leader: str, other: str):
+    """The ``leader``'s lead to windward over ``other`` against time (and its gain), a
+    DataFrame (``time_s``, ``lead_m``, ``gain_m``)."""
+    import pandas as pd
+
+    return pd.DataFrame(_lead_columns(result.columns, leader, other))
 
 
-def windward_lead_from_tracks(tracks: pd.DataFrame, leader: str, other: str) -> pd.DataFrame:
-    a = tracks[tracks["boat"] == leader].reset_index(drop=True)
-    b = tracks[tracks["boat"] == other].reset_index(drop=True)
-    n = min(len(a), len(b))
-    lead = a["windward_m"].to_numpy()[:n] - b["windward_m"].to_numpy()[:n]
-    return pd.DataFrame({"time_s": a["time_s"].to_numpy()[:n], "lead_m": lead,
-                         "gain_m": lead - lead[0]})
+def windward_lead_from_tracks(tracks, leader: str, other: str):
+    """:func:`windward_lead` from a DataFrame of tracks."""
+    import pandas as pd
+
+    cols = {c: tracks[c].to_numpy() for c in ("boat", "time_s", "windward_m")}
+    return pd.DataFrame(_lead_columns(cols, leader, other))
 
 
-@dataclass
+def _lead_columns(columns: dict, leader: str, other: str) -> dict:
+    a, b = columns["boat"] == leader, columns["boat"] == other
+    wa, wb = columns["windward_m"][a], columns["windward_m"][b]
+    n = min(len(wa), len(wb))
+    lead = wa[:n] - wb[:n]
+    return {"time_s": columns["time_s"][a][:n], "lead_m": lead, "gain_m": lead - lead[0]}
+
+
 class RaceResult:
-    result: SimResult
-    lead: pd.DataFrame          # time_s, lead_m (left boat's lead to windward), gain_m
-    target: dict                # the VPP's best-VMG point
-    interaction: Interaction | None
+    """The race: both boats' run (``result``), the left boat's lead to windward against
+    time (``lead_columns``: ``time_s``, ``lead_m``, ``gain_m``; ``lead``, their DataFrame,
+    made when first asked for), the VPP's best-VMG ``target`` and the ``interaction``."""
+
+    def __init__(self, result: SimResult, lead_columns: dict, target: dict,
+                 interaction: Interaction | None):
+        self.result, self.lead_columns = result, lead_columns
+        self.target, self.interaction = target, interaction
+        self._lead = None
+
+    @property
+    def lead(self):
+        if self._lead is None:
+            import pandas as pd
+
+            self._lead = pd.DataFrame(self.lead_columns)
+        return self._lead
+
+    @property
+    def start_lead_m(self) -> float:
+        return float(self.lead_columns["lead_m"][0])
 
     @property
     def final_lead_m(self) -> float:
-        return float(self.lead["lead_m"].iloc[-1])
+        return float(self.lead_columns["lead_m"][-1])
 
     @property
     def final_gain_m(self) -> float:
-        return float(self.lead["gain_m"].iloc[-1])
+        return float(self.lead_columns["gain_m"][-1])
 
 
 def race_simulator(boat, table, target: dict, tws_kn: float = 5.0, duration_s: float = 250.0,
@@ -175,7 +222,7 @@ def paper_race(boat, table, target: dict, tws_kn: float = 5.0, duration_s: float
     sim = race_simulator(boat, table, target, tws_kn, duration_s, windward_m,
                          separation_lengths, tacks_s, interaction, gain, dt_s, gz)
     res = sim.run(duration_s)
-    return RaceResult(res, windward_lead(res, "left", "right"), target,
+    return RaceResult(res, _lead_columns(res.columns, "left", "right"), target,
                       interaction if interaction is not None and interaction.active else None)
 
 

@@ -28,7 +28,6 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from .control import Controller, SimulationError
 from .forces import Controls, Motion, default_models
@@ -98,18 +97,37 @@ class BoatSetup:
     models: dict | None = None
 
 
-@dataclass
 class SimResult:
-    """Tracks (one row per boat and output time) and how the run ended."""
+    """Tracks (one row per boat and output time) and how the run ended.
 
-    tracks: pd.DataFrame
-    completed: bool
-    message: str
-    end_time_s: float
-    states: np.ndarray = None    # (14 x boats, samples), the integrator's states
+    ``columns`` holds the tracks as numpy arrays by column (what the command line writes,
+    :func:`carene.columns.columns_csv`, without importing pandas); ``tracks`` is their
+    DataFrame, made when first asked for.
+    """
 
-    def boat(self, name) -> pd.DataFrame:
+    def __init__(self, columns: dict, completed: bool, message: str, end_time_s: float,
+                 states: np.ndarray = None):
+        self.columns = columns
+        self.completed, self.message, self.end_time_s = completed, message, end_time_s
+        self.states = states     # (14 x boats, samples), the integrator's states
+        self._tracks = None
+
+    @property
+    def tracks(self):
+        """The tracks as a DataFrame (``columns``' columns, in order)."""
+        if self._tracks is None:
+            import pandas as pd
+
+            self._tracks = pd.DataFrame(self.columns)
+        return self._tracks
+
+    def boat(self, name):
         return self.tracks[self.tracks["boat"] == name].reset_index(drop=True)
+
+    def boat_columns(self, name) -> dict:
+        """The columns of boat ``name``'s rows."""
+        rows = self.columns["boat"] == name
+        return {k: v[rows] for k, v in self.columns.items()}
 
 
 class Simulator:
@@ -575,7 +593,8 @@ class Simulator:
             raise SimulationError(f"boat {setup.name!r} has no controller at t = {t:g} s")
         return ctrl
 
-    def _tracks(self, times, xs, u) -> pd.DataFrame:
+    def _tracks(self, times, xs, u) -> dict:
+        """The tracks' columns (see :class:`SimResult`): each boat's rows in turn."""
         p = self.parameters()
         m = xs.shape[1]
         if m not in self._output_maps:
@@ -587,8 +606,9 @@ class Simulator:
             s = xs[N_STATES * i:N_STATES * (i + 1)]
             o = outs[k * i:k * (i + 1)]
             d = dict(zip(self._out_names, o))
-            frames.append(pd.DataFrame({
-                "time_s": times, "boat": b.name, "x0_m": s[0], "y0_m": s[1], "heave_m": s[2],
+            frames.append({
+                "time_s": times, "boat": np.full(len(times), b.name, dtype=object),
+                "x0_m": s[0], "y0_m": s[1], "heave_m": s[2],
                 "heel_deg": np.degrees(s[3]), "trim_deg": np.degrees(s[4]),
                 "heading_deg": np.degrees(s[5]), "u_mps": s[6], "v_mps": s[7],
                 "p_deg_s": np.degrees(s[9]), "r_deg_s": np.degrees(s[11]),
@@ -597,8 +617,8 @@ class Simulator:
                 "aws_mps": d["aws_mps"], "twa_deg": np.degrees(d["twa_course"]),
                 "tws_local_mps": d["tws_local_mps"],
                 "twd_local_deg": np.degrees(d["twd_local"]), "sail_lift_N": d["lift_N"],
-                "outside_hull_model": d["outside"] > 0.5}))
-        t = pd.concat(frames, ignore_index=True)
+                "outside_hull_model": d["outside"] > 0.5})
+        t = {c: np.concatenate([f[c] for f in frames]) for c in frames[0]}
         # distance made good to windward (along the direction the wind comes from)
         a = np.radians(self.wind.from_deg)
         t["windward_m"] = t["x0_m"] * np.cos(a) + t["y0_m"] * np.sin(a)

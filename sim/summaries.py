@@ -153,11 +153,11 @@ def race_summary(race, target: dict, tws_kn: float, interaction: str, tacks,
     return {"completed": res.completed, "message": res.message, "end_time_s": res.end_time_s,
             "tws_kn": tws_kn, "target_twa_deg": target["twa_deg"],
             "target_awa_deg": target["instrument_awa_deg"],
-            "start_lead_m": float(race.lead["lead_m"].iloc[0]),
+            "start_lead_m": race.start_lead_m,
             "final_lead_m": race.final_lead_m, "gain_m": race.final_gain_m,
             "interaction": interaction, "tacks_s": list(tacks), "wall_time_s": wall_s,
             "real_time_factor": res.end_time_s / wall_s,
-            "outside_hull_model_samples": int(res.tracks["outside_hull_model"].sum())}
+            "outside_hull_model_samples": int(res.columns["outside_hull_model"].sum())}
 
 
 def tack_summary(tack, target: dict, tws_kn: float) -> dict:

@@ -51,7 +51,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from carene.fits.water import GRAVITY, water
 from .aero import sail_forces
@@ -297,6 +296,18 @@ def _with_jacobian(spline, knots, flat):
     return ca.Function(name, [x], [spline(x)], {"custom_jacobian": jac, "jac_penalty": 0})
 
 
+def _forces(hull, *args):
+    """``hull.forces(*args)``, its columns read as arrays: a :class:`DelftHull`'s own
+    (:meth:`~carene.sim.delft.DelftHull.force_columns`, the same numbers without making a
+    DataFrame of fifty thousand rows), any other hull's (a perturbed one, a subclass) through
+    its ``forces``."""
+    from .delft import DelftHull
+
+    if type(hull) is DelftHull:
+        return hull.force_columns(*args)
+    return hull.forces(*args)
+
+
 def _trim_grid(axes, trims):
     """The trim table's axes (speed, heel, leeway of the main grid; ``trims``), its points
     (rudder zero) and shape."""
@@ -324,9 +335,9 @@ def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=No
     axes, pts, shape = _grid(speeds, heels, leeways, rudders, hull.geometry.lwl_m, max_froude)
 
     def columns(p, trim):
-        f = hull.forces(p["speed_mps"], p["heel_deg"], trim, p["leeway_deg"], displacement_kg,
-                        sea, p["rudder_deg"])
-        out = {c: f[c].to_numpy() for c in _HULL_COLUMNS}
+        f = _forces(hull, p["speed_mps"], p["heel_deg"], trim, p["leeway_deg"], displacement_kg,
+                    sea, p["rudder_deg"])
+        out = {c: np.asarray(f[c]) for c in _HULL_COLUMNS}
         out["pitch_moment_Nm"] = _hydrodynamic_pitch(out["pitch_moment_Nm"], trim,
                                                      hull.geometry, sea.rho)
         return out
@@ -467,16 +478,15 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         # (the trim tables).
         increment = not fitted_rudder and bool(np.any(pts["rudder_deg"] != 0.0))
         if increment:
-            with_rudder = delft.forces(pts["speed_mps"], pts["heel_deg"], full_trim,
-                                       pts["leeway_deg"], displacement_kg, sea,
-                                       pts["rudder_deg"])
+            with_rudder = _forces(delft, pts["speed_mps"], pts["heel_deg"], full_trim,
+                                  pts["leeway_deg"], displacement_kg, sea, pts["rudder_deg"])
         pts = {k: np.asarray(a)[::n_same] for k, a in pts.items()}
         v = pts["speed_mps"]
         trim = full_trim[::n_same]
         # the Delft hull without its rudder: for the rudder's increment, else its wetted area
         # alone (the trim tables)
-        no_rudder = delft.forces(v, pts["heel_deg"], trim, pts["leeway_deg"],
-                                 displacement_kg, sea, 0.0) \
+        no_rudder = _forces(delft, v, pts["heel_deg"], trim, pts["leeway_deg"],
+                            displacement_kg, sea, 0.0) \
             if increment or not hasattr(delft, "wetted_area_m2") else None
         v_fit = np.clip(v, tested_speeds[0], tested_speeds[-1])
         # Beyond the tested speeds a force or moment keeps its coefficient (goes as V^2).
@@ -519,7 +529,7 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
                   for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
         if "ct_ship" in fitted.models:
             if no_rudder is not None:
-                area = no_rudder["wetted_area_m2"].to_numpy()
+                area = np.asarray(no_rudder["wetted_area_m2"])
             else:
                 heels, back = np.unique(pts["heel_deg"], return_inverse=True)
                 area = delft.wetted_area_m2(heels, displacement_kg, sea)[back.ravel()]
@@ -541,8 +551,8 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         for c in _HULL_COLUMNS:
             values[c] = np.repeat(values[c], n_same)
             if increment:
-                values[c] = values[c] + (with_rudder[c].to_numpy()
-                                         - np.repeat(no_rudder[c].to_numpy(), n_same))
+                values[c] = values[c] + (np.asarray(with_rudder[c])
+                                         - np.repeat(np.asarray(no_rudder[c]), n_same))
         return values
 
     trim_part = None
@@ -1111,6 +1121,8 @@ class VPP:
 
     @staticmethod
     def _frame(rows) -> pd.DataFrame:
+        import pandas as pd      # here, where the table is made (the race's scan needs none)
+
         return pd.DataFrame(rows).drop(columns=["_x"]).astype({"converged": bool})
 
     def _wind_speed_set(self, tws, twa_deg):
@@ -1352,4 +1364,6 @@ def best_vmg(polar: pd.DataFrame, vpp: "VPP | None" = None) -> pd.DataFrame:
                         f"{side}_optimised": found is not None,
                         f"{side}_at_twa_bound": bool(found["at_twa_bound"]) if found else False})
         rows.append(row)
+    import pandas as pd
+
     return pd.DataFrame(rows)

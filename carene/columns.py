@@ -1,0 +1,83 @@
+"""Tables as columns (an ordered mapping of names to numpy arrays), without pandas.
+
+pandas takes 0.19 s to import, a fifth of ``carene simulate race``, whose tables are small
+and simple (two tracks of a thousand rows; coefficient tables of a few dozen numbers). Two
+things here, each the same as pandas' own, so that what a command writes does not depend on
+which path made it (``tests/test_columns.py`` checks both against pandas):
+
+- :func:`read_data_columns`: an embedded coefficient table (``carene.data``, plain numeric
+  CSV with a header row) as columns, as ``pandas.read_csv`` reads it: a column of numbers
+  as float64, any other as strings;
+- :func:`columns_csv`: columns as the CSV carene writes (:func:`carene.outputs.to_csv`,
+  i.e. ``DataFrame.to_csv(index=False, float_format="%.6g")``), byte for byte: floats to six
+  significant digits (``%.6g``; NaN empty), booleans ``True``/``False``, integers and
+  strings as they are, quoted as Python's ``csv`` module quotes (what pandas writes with).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["read_data_columns", "columns_csv"]
+
+
+@lru_cache(maxsize=None)
+def _read(name: str) -> tuple:
+    from carene.data import read_text
+
+    rows = list(csv.reader(io.StringIO(read_text(name))))
+    header, body = rows[0], [r for r in rows[1:] if r]
+    out = []
+    for i, col in enumerate(header):
+        cells = [r[i] for r in body]
+        try:
+            values = np.array([float(c) for c in cells], dtype=float)
+        except ValueError:
+            values = np.array(cells, dtype=object)
+        values.flags.writeable = False        # shared by every caller (cached)
+        out.append((col, values))
+    return tuple(out)
+
+
+def read_data_columns(name: str) -> dict:
+    """The embedded table ``name`` (``carene.data``) as ``{column: array}`` in the file's
+    order: float64 where every cell is a number, else an object array of strings. The
+    arrays are read once per process and read-only."""
+    return dict(_read(name))
+
+
+def _cells(values) -> list:
+    """One column's cells as ``DataFrame.to_csv(float_format="%.6g")`` writes them."""
+    a = np.asarray(values)
+    if a.dtype.kind == "f":
+        return ["" if v != v else "%.6g" % v for v in a.tolist()]
+    if a.dtype.kind == "O":
+        # pandas writes a missing value (None, NaN) of an object column as na_rep ""
+        return ["" if v is None or (isinstance(v, float) and v != v) else v
+                for v in a.tolist()]
+    return a.tolist()          # bool, int, str: the csv module writes str() of each
+
+
+def columns_csv(columns, exact=()) -> str:
+    """``columns`` (``{name: array}``, all of one length; a scalar is repeated) as the CSV
+    carene writes (:func:`carene.outputs.to_csv` of the DataFrame of these columns), the
+    columns named in ``exact`` written in full (``%.15g``) instead of six digits."""
+    n = max((np.size(v) for v in columns.values() if np.ndim(v)), default=1)
+    cols = []
+    for name, v in columns.items():
+        if np.ndim(v) == 0:
+            v = np.full(n, v, dtype=object if isinstance(v, str) else None)
+        if name in exact:
+            cols.append([f"{x:.15g}" for x in np.asarray(v, float).tolist()])
+        else:
+            cols.append(_cells(v))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n", delimiter=",", quoting=csv.QUOTE_MINIMAL,
+                   doublequote=True, escapechar=None, quotechar='"')
+    w.writerow(list(columns))
+    w.writerows(zip(*cols))
+    return buf.getvalue()
