@@ -438,13 +438,19 @@ class DelftHull:
                                                displacement_kg, water, rudder_deg))
 
     def force_columns(self, speed_mps, heel_deg, trim_deg, leeway_deg, displacement_kg,
-                      water: Water, rudder_deg=0.0) -> dict:
+                      water: Water, rudder_deg=0.0, expand: bool = True) -> dict:
         """:meth:`forces` as ``{column: array}`` (the hull table's tabulation reads a few
-        columns of fifty thousand points: the same numbers without a DataFrame's copy)."""
+        columns of fifty thousand points: the same numbers without a DataFrame's copy).
+
+        ``expand=False`` leaves the factors as they broadcast, and each column in the shape
+        of the factors it depends on: factors given on a grid's axes (speed, heel, trim and
+        leeway along one, the rudder along another) compute what the rudder does not change
+        once per rudder-free point, every value the same as on the grid expanded (the same
+        operations on the same numbers, element by element)."""
         g = self.geometry
-        v, heel, trim, lee, disp, rud = np.broadcast_arrays(
-            *(np.atleast_1d(np.asarray(a, float)) for a in (speed_mps, heel_deg, trim_deg, leeway_deg,
-                                              displacement_kg, rudder_deg)))
+        factors = [np.atleast_1d(np.asarray(a, float)) for a in (
+            speed_mps, heel_deg, trim_deg, leeway_deg, displacement_kg, rudder_deg)]
+        v, heel, trim, lee, disp, rud = np.broadcast_arrays(*factors) if expand else factors
         rho, nu = water.rho, water.nu
         heel_rad = np.radians(heel)
         vc, tc, t_total, s_canoe = self._hydrostatics(disp, rho)

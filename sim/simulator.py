@@ -353,8 +353,14 @@ class Simulator:
         if sails is None:
             return {"flow": (0.0, 0.0), "lift": 0.0, "drag": 0.0, "h_eff": 0.0, "ce_z": 0.0}
         m, p = part["motion"], part["p"]
-        air_h = self._to_h(air_e, m.psi, ca)
-        w = sails.wrench(m, Controls(part["x"][12], p[8], p[9], 0.0), air_h)
+        held = part.get("sail_wrench")
+        if held is not None and held[0] is air_e:
+            # the right-hand side's own wrench of the sails in this air (the same
+            # expressions as building it again, 0.025 s: the sails' tables are large graphs)
+            w = held[1]
+        else:
+            air_h = self._to_h(air_e, m.psi, ca)
+            w = sails.wrench(m, Controls(part["x"][12], p[8], p[9], 0.0), air_h)
         rel_h = w.info["air_rel"]              # the air past the centre of effort, RH
         c, s = ca.cos(m.psi), ca.sin(m.psi)
         flow = (c * rel_h[0] - s * rel_h[1], s * rel_h[0] + c * rel_h[1])
@@ -369,6 +375,8 @@ class Simulator:
         # The helm reads the apparent wind at the masthead instrument (the sails' info).
         sails = part["models"].get("sails")
         probe = sails.wrench(m, Controls(x[12], p[8], p[9], 0.0), air_h) if sails is not None else None
+        if probe is not None:
+            part["sail_wrench"] = (air_e, probe)      # for the interaction's first pass
         awa = probe.info["awa"] if probe is not None else 0.0
         # The crew sits to windward of the true wind as the boat heads (not of the masthead's
         # apparent wind, which roll rate swings about through a tack): it crosses the boat

@@ -308,6 +308,28 @@ def _forces(hull, *args):
     return hull.forces(*args)
 
 
+def _rudder_grid_forces(hull, pts, trim, n_rudder: int, displacement_kg, sea) -> dict:
+    """The hull's five columns at the grid points ``pts`` (trim ``trim``), whose last
+    (fastest) axis, of length ``n_rudder``, is the rudder's: a :class:`DelftHull`'s computed
+    on the grid's two parts (what the rudder does not change once per rudder-free point:
+    half the work), the same numbers as at every point (``force_columns(expand=False)``);
+    any other hull, or points that are not such a grid, at every point."""
+    from .delft import DelftHull
+
+    rudder = np.asarray(pts["rudder_deg"], float)
+    trim = np.broadcast_to(np.asarray(trim, float), rudder.shape)
+    args = (pts["speed_mps"], pts["heel_deg"], trim, pts["leeway_deg"])
+    if type(hull) is DelftHull and n_rudder > 1 and rudder.size % n_rudder == 0:
+        rows = [np.asarray(a, float).reshape(-1, n_rudder) for a in args]
+        rud = rudder.reshape(-1, n_rudder)
+        if all(np.array_equal(r, np.broadcast_to(r[:, :1], r.shape)) for r in rows) \
+                and np.array_equal(rud, np.broadcast_to(rud[:1], rud.shape)):
+            f = hull.force_columns(*(r[:, :1] for r in rows), displacement_kg, sea, rud[:1],
+                                   expand=False)
+            return {c: np.broadcast_to(f[c], rud.shape).ravel() for c in _HULL_COLUMNS}
+    return _forces(hull, *args, displacement_kg, sea, rudder)
+
+
 def _trim_grid(axes, trims):
     """The trim table's axes (speed, heel, leeway of the main grid; ``trims``), its points
     (rudder zero) and shape."""
@@ -334,9 +356,8 @@ def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=No
     sea = sea or water(15.0, "sea")
     axes, pts, shape = _grid(speeds, heels, leeways, rudders, hull.geometry.lwl_m, max_froude)
 
-    def columns(p, trim):
-        f = _forces(hull, p["speed_mps"], p["heel_deg"], trim, p["leeway_deg"], displacement_kg,
-                    sea, p["rudder_deg"])
+    def columns(p, trim, n_rudder=1):
+        f = _rudder_grid_forces(hull, p, trim, n_rudder, displacement_kg, sea)
         out = {c: np.asarray(f[c]) for c in _HULL_COLUMNS}
         out["pitch_moment_Nm"] = _hydrodynamic_pitch(out["pitch_moment_Nm"], trim,
                                                      hull.geometry, sea.rho)
@@ -348,7 +369,7 @@ def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=No
     ref = columns({k: a[::n] for k, a in tpts.items()}, 0.0)
     at = columns(tpts, tpts["trim_deg"])
     increments = {c: at[c] - np.repeat(ref[c], n) for c in _HULL_COLUMNS}
-    return _hull_table("hull", columns(pts, 0.0), axes, shape,
+    return _hull_table("hull", columns(pts, 0.0, len(axes[3])), axes, shape,
                        trim=(increments, trim_axes, tshape), trim_ref=0.0)
 
 
@@ -478,8 +499,8 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         # (the trim tables).
         increment = not fitted_rudder and bool(np.any(pts["rudder_deg"] != 0.0))
         if increment:
-            with_rudder = _forces(delft, pts["speed_mps"], pts["heel_deg"], full_trim,
-                                  pts["leeway_deg"], displacement_kg, sea, pts["rudder_deg"])
+            with_rudder = _rudder_grid_forces(delft, pts, full_trim, n_same, displacement_kg,
+                                              sea)
         pts = {k: np.asarray(a)[::n_same] for k, a in pts.items()}
         v = pts["speed_mps"]
         trim = full_trim[::n_same]
