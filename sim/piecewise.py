@@ -72,8 +72,18 @@ class PiecewisePolynomial:
                 ca.logic_and(ge[k - 1], ca.logic_not(ge[k])) for k in range(1, n - 1)] + (
                 [ge[-1]] if n > 1 else [])
             flat = c.reshape(n, -1)
-            origin = sum(inside[k] * b[k] for k in range(n))
-            coef = [sum(inside[k] * flat[k, j] for k in range(n)) for j in range(flat.shape[1])]
+            if n > 1 and isinstance(x, ca.SX):
+                # the same sums as below, built in one product (a row of indicators times
+                # the pieces' origins and coefficients): the same expressions, node for node
+                # (CasADi drops the products by zero and the first sum with zero alike),
+                # built in a third of the time
+                both = ca.mtimes(ca.horzcat(*inside), ca.DM(
+                    np.column_stack([np.asarray(b[:n], float), flat])))
+                origin, coef = both[0], [both[1 + j] for j in range(flat.shape[1])]
+            else:
+                origin = sum(inside[k] * b[k] for k in range(n))
+                coef = [sum(inside[k] * flat[k, j] for k in range(n))
+                        for j in range(flat.shape[1])]
         else:
             origin, coef = b[0], list(c[0].ravel())
             for k in range(1, n):

@@ -556,7 +556,8 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
                 area = delft.wetted_area_m2(heels, displacement_kg, sea)[back.ravel()]
             model = fitted.models["ct_ship"]
             source = fitted.friction
-            ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea) \
+            ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea,
+                                   distinct) \
                 + curve_offset(getattr(fitted, "upright_curve", None), model, source, v, sea)
             values["drag_N"] = ct * 0.5 * sea.rho * v**2 * area
         if PITCH_RESPONSE in fitted.models:
@@ -703,7 +704,7 @@ def _key(model, points: dict, name: str) -> str:
 
 
 def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.ndarray,
-                      sea) -> np.ndarray:
+                      sea, distinct: "_Distinct | None" = None) -> np.ndarray:
     """The fitted CT (``ct``, predicted at ``points``) at speeds ``v``, carried beyond the
     tested speeds the ITTC way.
 
@@ -715,7 +716,8 @@ def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.n
     increment of heel and leeway over upright (induced drag, mostly) keeps its coefficient;
     above the fastest the residue keeps its last tested value (an underestimate past the
     hump: test up to the fastest speed the boat sails). Otherwise CT is held at its edge
-    values.
+    values. ``distinct``: the predictions made through it (each distinct point once, the
+    same values).
     """
     from carene.fits.friction import ittc1957
 
@@ -725,18 +727,19 @@ def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.n
     lv = np.asarray(model.factors[0].levels, float)
     friction = lambda speed: ff * ittc1957(speed * lwl / sea.nu)  # noqa: E731
     square = ("leeway",) if model.symmetry == "even" else ()
+    predict = model.predict if distinct is None else (
+        lambda at, square_axes: distinct.predict(model, at, square_axes))
     ct = np.array(ct, dtype=float)
     for mask, level in ((v < lv[0], lv[0]), (v > lv[-1], lv[-1])):
         if not mask.any():
             continue
         at = {k: np.broadcast_to(a, v.shape)[mask] for k, a in points.items()}
         at[_key(model, at, "speed")] = np.full(int(mask.sum()), level)
-        edge = model.predict(at, square_axes=square)
+        edge = predict(at, square_axes=square)
         if level == lv[0]:
             zero = 0.0 * edge
-            upright = model.predict({**at, **{_key(model, at, n): zero for n in ("heel",
-                                                                                 "leeway")}},
-                                    square_axes=square)
+            upright = predict({**at, **{_key(model, at, n): zero for n in ("heel", "leeway")}},
+                              square_axes=square)
             residue = (upright - friction(level)) * (v[mask] / level) ** 4 + (edge - upright)
         else:
             residue = edge - friction(level)
