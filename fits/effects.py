@@ -141,8 +141,7 @@ class EffectsFit:
         """Per factor: lower cell index, weight, and whether the point was clamped."""
         lo, w = [], []
         outside = np.zeros(x.shape[0], dtype=bool)
-        for i, f in enumerate(self.factors):
-            lv = np.asarray(f.levels, dtype=float)
+        for i, (f, (lv, steps)) in enumerate(zip(self.factors, self._level_arrays())):
             xi = np.ascontiguousarray(x[:, i])
             xc = np.clip(xi, lv[0], lv[-1])
             outside |= xc != xi
@@ -155,8 +154,20 @@ class EffectsFit:
                 sq = lambda a: a * np.abs(a)  # noqa: E731
                 w.append((sq(xc) - sq(lv[j])) / (sq(lv[j + 1]) - sq(lv[j])))
             else:
-                w.append((xc - lv[j]) / np.diff(lv)[j])
+                w.append((xc - lv[j]) / steps[j])
         return lo, w, outside
+
+    def _level_arrays(self):
+        """Each factor's levels and the steps between them, as arrays (made once: a hull
+        table's tabulation predicts some eighty times)."""
+        held = self.__dict__.get("_levels_held")
+        if held is None or held[0] is not self.factors:
+            arrays = []
+            for f in self.factors:
+                lv = np.asarray(f.levels, dtype=float)
+                arrays.append((lv, np.diff(lv)))
+            held = self.__dict__["_levels_held"] = (self.factors, arrays)
+        return held[1]
 
     def predict(self, x, return_outside: bool = False, square_axes=()):
         """Interpolated prediction at points ``x`` (rows; columns in the order of ``factors``,
@@ -172,7 +183,7 @@ class EffectsFit:
         grid = self.grid()
         flat = grid.ravel()
         n = len(self.factors)
-        strides = [int(np.prod(grid.shape[i + 1:])) for i in range(n)]
+        strides = [prod(grid.shape[i + 1:]) for i in range(n)]
         lo, w, outside = self._locate(x, tuple(square_axes))
         out = np.empty(x.shape[0])
         chunk = 1 << 15

@@ -507,7 +507,8 @@ class Simulator:
         # One integrator call from each change of law to the next: a controller switching
         # (a tack's helm) is a jump in the right-hand side, and a BDF history carried across
         # it can fail where a fresh start steps through (the paper's race at its tack).
-        cuts = [0] + [k for k in range(1, n) if not np.array_equal(u[:, k], u[:, k - 1])] + [n]
+        changes = np.flatnonzero(np.any(u[:, 1:] != u[:, :-1], axis=0)) + 1
+        cuts = [0, *changes.tolist(), n]
         cols, bad, xk = [], None, x
         for a, b in zip(cuts[:-1], cuts[1:]):
             xs, seg_bad = self._integrate(xk, u[:, a:b], p)
