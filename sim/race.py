@@ -63,7 +63,8 @@ def _polar_rows(vpp, tws_kn, twa_deg) -> list:
     """The rows of ``vpp.polar(tws_kn, twa_deg)`` (dicts), the same points solved the same
     way, without making its table: the polar's rows pass through its ``_frame`` (the one
     place it uses pandas, 0.19 s to import for a scan of seven points), which is stood in
-    for on this instance while the scan runs."""
+    for on this instance while the scan runs. A polar that makes its table another way, or
+    uses it further, is asked again for its table (the same rows)."""
     rows = []
 
     def keep(found):
@@ -73,11 +74,15 @@ def _polar_rows(vpp, tws_kn, twa_deg) -> list:
     vpp._frame = keep
     try:
         table = vpp.polar(tws_kn, twa_deg)
+    except Exception:      # noqa: BLE001  (its own fault, if any, is raised again below)
+        table = rows = None
     finally:
         del vpp._frame
-    if table is not None:          # a polar that made its table another way
-        return table.to_dict("records")
-    return rows
+    if table is None and rows:
+        return rows
+    if table is None:
+        table = vpp.polar(tws_kn, twa_deg)
+    return table.to_dict("records")
 
 
 def steady_initial_state(point: dict, tack: int, wind_from_deg: float = 0.0) -> dict:

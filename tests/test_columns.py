@@ -131,3 +131,26 @@ def test_hull_file_tables_are_dataframes_when_read():
             {rename.get(k, k): np.asarray(v, float) for k, v in d["runs"].items()}))
     with pytest.raises(ValueError):
         fh._columns({"a": [1.0, 2.0], "b": [1.0]})
+
+
+def test_upwind_scan_rows_are_the_polars_rows():
+    """The race's upwind scan takes the polar's rows before its table is made: the same
+    rows as the table's, and a polar that uses its table further still gives them (asked
+    again for its table)."""
+    from carene.sim.boat import delft_hull, read_boat
+    from carene.sim.race import _polar_rows
+    from carene.sim.vpp import VPP, tabulate_delft
+
+    boat = read_boat(BOAT)
+    table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
+    angles = np.arange(30.0, 61.0, 10.0)
+    rows = _polar_rows(VPP(boat, table, spinnaker=False), [5.0], angles)
+    theirs = VPP(boat, table, spinnaker=False).polar([5.0], angles).to_dict("records")
+    assert [{k: r[k] for k in t} for r, t in zip(rows, theirs)] == theirs
+
+    class Sorted(VPP):
+        def polar(self, tws_kn, twa_deg):
+            return super().polar(tws_kn, twa_deg).sort_values("twa_deg")
+
+    again = _polar_rows(Sorted(boat, table, spinnaker=False), [5.0], angles)
+    assert again == theirs
