@@ -622,17 +622,40 @@ class _Distinct:
             for i, f in enumerate(model.factors):
                 lv = np.asarray(f.levels, dtype=float)
                 clamped[:, i] = np.clip(x[:, i], lv[0], lv[-1])
-                values, index = np.unique(clamped[:, i], return_inverse=True)
-                code = code * len(values) + index.ravel()
-            _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+                values, index = _unique_inverse(clamped[:, i])
+                code = code * len(values) + index
+            first, inverse = _first_and_inverse(code)
             # the points dict is held so that its id is not reused while it is a key
-            self._found[key] = (clamped[first], inverse.ravel(), points)
+            self._found[key] = (clamped[first], inverse, points)
         return self._found[key]
 
     def predict(self, model, points, square_axes=()) -> np.ndarray:
         """``model.predict(points, square_axes=square_axes)``, each distinct point once."""
         rows, inverse, _ = self._points(model, points)
         return model.predict(rows, square_axes=square_axes)[inverse]
+
+
+def _unique_inverse(values: np.ndarray):
+    """``np.unique(values, return_inverse=True)``, the same arrays in a single sort (a
+    third faster: the tabulation codes some hundred thousand points)."""
+    if np.isnan(values).any():
+        values, index = np.unique(values, return_inverse=True)
+        return values, index.ravel()
+    s = np.sort(values)
+    distinct = s[np.r_[True, s[1:] != s[:-1]]]
+    return distinct, np.searchsorted(distinct, values)
+
+
+def _first_and_inverse(code: np.ndarray):
+    """``np.unique(code, return_index=True, return_inverse=True)[1:]`` of integer codes:
+    each distinct code's first place (the sort is stable, as numpy's for ``return_index``)
+    and every code's rank among the distinct ones."""
+    order = np.argsort(code, kind="stable")
+    ordered = code[order]
+    new = np.r_[True, ordered[1:] != ordered[:-1]]
+    inverse = np.empty(len(code), np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    return order[new], inverse
 
 
 def curve_pchip(curve):

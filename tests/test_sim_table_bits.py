@@ -80,3 +80,28 @@ def test_forces_on_the_grid_parts_are_the_forces_at_every_point(boat, trim):
 def test_tables_are_the_old_codes_to_the_bit(boat, which):
     table = hull_table(boat) if which == "delft" else hull_table(boat, load_hull(HULL_V2))
     assert table_digest(table) == DIGESTS_E33EC25[which]
+
+
+def test_distinct_coding_is_numpys_unique():
+    """The tabulation's coding of distinct points gives what np.unique gives: the distinct
+    values, each value's place among them, each code's first place and rank (so the
+    distinct points and the predictions are the same)."""
+    from carene.sim.vpp import _first_and_inverse, _unique_inverse
+
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 17, 1000, 50000):
+        values = rng.choice([-0.0, 0.0, 1.5, -3.25, 1e-300, 2.0, 7.0], n) + \
+            (rng.random(n) < 0.1) * rng.normal(size=n)
+        ref, index = np.unique(values, return_inverse=True)
+        got, got_index = _unique_inverse(values)
+        # equal values (of -0 and +0, either may stand for both: the codes are the same)
+        np.testing.assert_array_equal(got, ref)
+        np.testing.assert_array_equal(got_index, index.ravel())
+        code = rng.integers(0, max(2, n // 3), n)
+        _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+        got_first, got_inverse = _first_and_inverse(code)
+        np.testing.assert_array_equal(got_first, first)
+        np.testing.assert_array_equal(got_inverse, inverse.ravel())
+    with_nan = np.array([1.0, np.nan, 1.0, np.nan])
+    np.testing.assert_array_equal(_unique_inverse(with_nan)[1],
+                                  np.unique(with_nan, return_inverse=True)[1].ravel())
