@@ -222,7 +222,8 @@ def _doubles(values):
     from array import array
 
     out = array("d")
-    out.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+    # read through a view of the array's memory (a copy of it as bytes cost 0.002 s a table)
+    out.frombytes(memoryview(np.ascontiguousarray(values, dtype=float)).cast("B"))
     return out
 
 
