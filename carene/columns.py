@@ -50,16 +50,24 @@ def read_data_columns(name: str) -> dict:
     return dict(_read(name))
 
 
-def _cells(values) -> list:
-    """One column's cells as ``DataFrame.to_csv(float_format="%.6g")`` writes them."""
+#: What makes the csv module quote a cell (QUOTE_MINIMAL, "," and '"', the line ends).
+_QUOTED = (",", '"', "\n", "\r")
+
+
+def _cells(values) -> tuple[list, bool]:
+    """One column's cells as ``DataFrame.to_csv(float_format="%.6g")`` writes them, as
+    strings, and whether they hold none the csv module would quote."""
     a = np.asarray(values)
     if a.dtype.kind == "f":
-        return ["" if v != v else "%.6g" % v for v in a.tolist()]
+        return ["" if v != v else "%.6g" % v for v in a.tolist()], True
     if a.dtype.kind == "O":
-        # pandas writes a missing value (None, NaN) of an object column as na_rep ""
-        return ["" if v is None or (isinstance(v, float) and v != v) else v
-                for v in a.tolist()]
-    return a.tolist()          # bool, int, str: the csv module writes str() of each
+        # pandas writes a missing value (None, NaN) of an object column as na_rep ""; the
+        # csv module writes str() of anything else
+        cells = ["" if v is None or (isinstance(v, float) and v != v) else str(v)
+                 for v in a.tolist()]
+    else:
+        cells = [str(v) for v in a.tolist()]      # bool, int, str
+    return cells, not any(q in c for c in set(cells) for q in _QUOTED)
 
 
 def columns_csv(columns, exact=()) -> str:
@@ -67,14 +75,20 @@ def columns_csv(columns, exact=()) -> str:
     carene writes (:func:`carene.outputs.to_csv` of the DataFrame of these columns), the
     columns named in ``exact`` written in full (``%.15g``) instead of six digits."""
     n = max((np.size(v) for v in columns.values() if np.ndim(v)), default=1)
-    cols = []
+    cols, plain = [], len(columns) > 1
     for name, v in columns.items():
         if np.ndim(v) == 0:
             v = np.full(n, v, dtype=object if isinstance(v, str) else None)
         if name in exact:
             cols.append([f"{x:.15g}" for x in np.asarray(v, float).tolist()])
         else:
-            cols.append(_cells(v))
+            cells, unquoted = _cells(v)
+            cols.append(cells)
+            plain = plain and unquoted
+    header = [str(c) for c in columns]
+    if plain and not any(q in c for c in header for q in _QUOTED):
+        # nothing to quote (and no row of one empty cell): the csv module's lines, joined
+        return ",".join(header) + "\n" + "".join(",".join(row) + "\n" for row in zip(*cols))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n", delimiter=",", quoting=csv.QUOTE_MINIMAL,
                    doublequote=True, escapechar=None, quotechar='"')

@@ -51,20 +51,24 @@ def test_tables_read_as_pandas_reads_them(name):
             assert list(ours[c]) == list(theirs[c])
 
 
-def test_csv_is_pandas_csv_on_every_kind_of_cell():
+@pytest.mark.parametrize("names", [["left", "a,b", 'say "hi"', "two\nlines", None, "", "é"],
+                                   ["left", "right", None, "", "é", "x y"]])
+def test_csv_is_pandas_csv_on_every_kind_of_cell(names):
     """Floats to six digits (rounding, exponents, negative zero, NaN empty, infinities),
-    integers, booleans, strings that need quoting, missing strings, a scalar column, and an
-    exact column in full: the bytes of carene.outputs.to_csv of their DataFrame."""
+    integers, booleans, strings that need quoting (or none that does), missing strings, a
+    scalar column, and an exact column in full: the bytes of carene.outputs.to_csv of their
+    DataFrame."""
     floats = np.array([0.0, -0.0, 0.5, 1 / 3, -2 / 3, 123456.5, 1234567.0, 1e-5, 1.5e-7,
                        -1e300, 5e-324, np.nan, np.inf, -np.inf, 0.1 + 0.2, 999999.5])
     n = len(floats)
     cols = {"time_s": np.arange(n) * 0.5, "x": floats, "n": np.arange(n, dtype=np.int64) - 3,
             "flag": np.arange(n) % 3 == 0,
-            "name": np.array(["left", "a,b", 'say "hi"', "two\nlines", None, "", "é"] * 3,
-                             dtype=object)[:n],
+            "name": np.array(names * 3, dtype=object)[:n],
             "speed_mps_ship": floats[::-1].copy(), "tag": "same"}
     frame = pd.DataFrame(cols)
     assert columns_csv(cols, exact=("speed_mps_ship",)) == to_csv(frame)
+    one = {"name": cols["name"]}          # one column: an empty cell is quoted
+    assert columns_csv(one) == to_csv(pd.DataFrame(one))
 
 
 @pytest.fixture(scope="module")
