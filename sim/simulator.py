@@ -28,7 +28,6 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from .control import Controller, SimulationError
 from .forces import Controls, Motion, default_models
@@ -98,18 +97,37 @@ class BoatSetup:
     models: dict | None = None
 
 
-@dataclass
 class SimResult:
-    """Tracks (one row per boat and output time) and how the run ended."""
+    """Tracks (one row per boat and output time) and how the run ended.
 
-    tracks: pd.DataFrame
-    completed: bool
-    message: str
-    end_time_s: float
-    states: np.ndarray = None    # (14 x boats, samples), the integrator's states
+    ``columns`` holds the tracks as numpy arrays by column (what the command line writes,
+    :func:`carene.columns.columns_csv`, without importing pandas); ``tracks`` is their
+    DataFrame, made when first asked for.
+    """
 
-    def boat(self, name) -> pd.DataFrame:
+    def __init__(self, columns: dict, completed: bool, message: str, end_time_s: float,
+                 states: np.ndarray = None):
+        self.columns = columns
+        self.completed, self.message, self.end_time_s = completed, message, end_time_s
+        self.states = states     # (14 x boats, samples), the integrator's states
+        self._tracks = None
+
+    @property
+    def tracks(self):
+        """The tracks as a DataFrame (``columns``' columns, in order)."""
+        if self._tracks is None:
+            import pandas as pd
+
+            self._tracks = pd.DataFrame(self.columns)
+        return self._tracks
+
+    def boat(self, name):
         return self.tracks[self.tracks["boat"] == name].reset_index(drop=True)
+
+    def boat_columns(self, name) -> dict:
+        """The columns of boat ``name``'s rows."""
+        rows = self.columns["boat"] == name
+        return {k: v[rows] for k, v in self.columns.items()}
 
 
 class Simulator:
@@ -335,8 +353,14 @@ class Simulator:
         if sails is None:
             return {"flow": (0.0, 0.0), "lift": 0.0, "drag": 0.0, "h_eff": 0.0, "ce_z": 0.0}
         m, p = part["motion"], part["p"]
-        air_h = self._to_h(air_e, m.psi, ca)
-        w = sails.wrench(m, Controls(part["x"][12], p[8], p[9], 0.0), air_h)
+        held = part.get("sail_wrench")
+        if held is not None and held[0] is air_e:
+            # the right-hand side's own wrench of the sails in this air (the same
+            # expressions as building it again, 0.025 s: the sails' tables are large graphs)
+            w = held[1]
+        else:
+            air_h = self._to_h(air_e, m.psi, ca)
+            w = sails.wrench(m, Controls(part["x"][12], p[8], p[9], 0.0), air_h)
         rel_h = w.info["air_rel"]              # the air past the centre of effort, RH
         c, s = ca.cos(m.psi), ca.sin(m.psi)
         flow = (c * rel_h[0] - s * rel_h[1], s * rel_h[0] + c * rel_h[1])
@@ -351,6 +375,8 @@ class Simulator:
         # The helm reads the apparent wind at the masthead instrument (the sails' info).
         sails = part["models"].get("sails")
         probe = sails.wrench(m, Controls(x[12], p[8], p[9], 0.0), air_h) if sails is not None else None
+        if probe is not None:
+            part["sail_wrench"] = (air_e, probe)      # for the interaction's first pass
         awa = probe.info["awa"] if probe is not None else 0.0
         # The crew sits to windward of the true wind as the boat heads (not of the masthead's
         # apparent wind, which roll rate swings about through a tack): it crosses the boat
@@ -481,7 +507,8 @@ class Simulator:
         # One integrator call from each change of law to the next: a controller switching
         # (a tack's helm) is a jump in the right-hand side, and a BDF history carried across
         # it can fail where a fresh start steps through (the paper's race at its tack).
-        cuts = [0] + [k for k in range(1, n) if not np.array_equal(u[:, k], u[:, k - 1])] + [n]
+        changes = np.flatnonzero(np.any(u[:, 1:] != u[:, :-1], axis=0)) + 1
+        cuts = [0, *changes.tolist(), n]
         cols, bad, xk = [], None, x
         for a, b in zip(cuts[:-1], cuts[1:]):
             xs, seg_bad = self._integrate(xk, u[:, a:b], p)
@@ -575,7 +602,8 @@ class Simulator:
             raise SimulationError(f"boat {setup.name!r} has no controller at t = {t:g} s")
         return ctrl
 
-    def _tracks(self, times, xs, u) -> pd.DataFrame:
+    def _tracks(self, times, xs, u) -> dict:
+        """The tracks' columns (see :class:`SimResult`): each boat's rows in turn."""
         p = self.parameters()
         m = xs.shape[1]
         if m not in self._output_maps:
@@ -587,8 +615,9 @@ class Simulator:
             s = xs[N_STATES * i:N_STATES * (i + 1)]
             o = outs[k * i:k * (i + 1)]
             d = dict(zip(self._out_names, o))
-            frames.append(pd.DataFrame({
-                "time_s": times, "boat": b.name, "x0_m": s[0], "y0_m": s[1], "heave_m": s[2],
+            frames.append({
+                "time_s": times, "boat": np.full(len(times), b.name, dtype=object),
+                "x0_m": s[0], "y0_m": s[1], "heave_m": s[2],
                 "heel_deg": np.degrees(s[3]), "trim_deg": np.degrees(s[4]),
                 "heading_deg": np.degrees(s[5]), "u_mps": s[6], "v_mps": s[7],
                 "p_deg_s": np.degrees(s[9]), "r_deg_s": np.degrees(s[11]),
@@ -597,8 +626,8 @@ class Simulator:
                 "aws_mps": d["aws_mps"], "twa_deg": np.degrees(d["twa_course"]),
                 "tws_local_mps": d["tws_local_mps"],
                 "twd_local_deg": np.degrees(d["twd_local"]), "sail_lift_N": d["lift_N"],
-                "outside_hull_model": d["outside"] > 0.5}))
-        t = pd.concat(frames, ignore_index=True)
+                "outside_hull_model": d["outside"] > 0.5})
+        t = {c: np.concatenate([f[c] for f in frames]) for c in frames[0]}
         # distance made good to windward (along the direction the wind comes from)
         a = np.radians(self.wind.from_deg)
         t["windward_m"] = t["x0_m"] * np.cos(a) + t["y0_m"] * np.sin(a)

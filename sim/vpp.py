@@ -51,7 +51,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from carene.fits.water import GRAVITY, water
 from .aero import sail_forces
@@ -223,7 +222,8 @@ def _doubles(values):
     from array import array
 
     out = array("d")
-    out.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+    # read through a view of the array's memory (a copy of it as bytes cost 0.002 s a table)
+    out.frombytes(memoryview(np.ascontiguousarray(values, dtype=float)).cast("B"))
     return out
 
 
@@ -297,6 +297,40 @@ def _with_jacobian(spline, knots, flat):
     return ca.Function(name, [x], [spline(x)], {"custom_jacobian": jac, "jac_penalty": 0})
 
 
+def _forces(hull, *args):
+    """``hull.forces(*args)``, its columns read as arrays: a :class:`DelftHull`'s own
+    (:meth:`~carene.sim.delft.DelftHull.force_columns`, the same numbers without making a
+    DataFrame of fifty thousand rows), any other hull's (a perturbed one, a subclass) through
+    its ``forces``."""
+    from .delft import DelftHull
+
+    if type(hull) is DelftHull:
+        return hull.force_columns(*args)
+    return hull.forces(*args)
+
+
+def _rudder_grid_forces(hull, pts, trim, n_rudder: int, displacement_kg, sea) -> dict:
+    """The hull's five columns at the grid points ``pts`` (trim ``trim``), whose last
+    (fastest) axis, of length ``n_rudder``, is the rudder's: a :class:`DelftHull`'s computed
+    on the grid's two parts (what the rudder does not change once per rudder-free point:
+    half the work), the same numbers as at every point (``force_columns(expand=False)``);
+    any other hull, or points that are not such a grid, at every point."""
+    from .delft import DelftHull
+
+    rudder = np.asarray(pts["rudder_deg"], float)
+    trim = np.broadcast_to(np.asarray(trim, float), rudder.shape)
+    args = (pts["speed_mps"], pts["heel_deg"], trim, pts["leeway_deg"])
+    if type(hull) is DelftHull and n_rudder > 1 and rudder.size % n_rudder == 0:
+        rows = [np.asarray(a, float).reshape(-1, n_rudder) for a in args]
+        rud = rudder.reshape(-1, n_rudder)
+        if all(np.array_equal(r, np.broadcast_to(r[:, :1], r.shape)) for r in rows) \
+                and np.array_equal(rud, np.broadcast_to(rud[:1], rud.shape)):
+            f = hull.force_columns(*(r[:, :1] for r in rows), displacement_kg, sea, rud[:1],
+                                   expand=False)
+            return {c: np.broadcast_to(f[c], rud.shape).ravel() for c in _HULL_COLUMNS}
+    return _forces(hull, *args, displacement_kg, sea, rudder)
+
+
 def _trim_grid(axes, trims):
     """The trim table's axes (speed, heel, leeway of the main grid; ``trims``), its points
     (rudder zero) and shape."""
@@ -323,10 +357,9 @@ def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=No
     sea = sea or water(15.0, "sea")
     axes, pts, shape = _grid(speeds, heels, leeways, rudders, hull.geometry.lwl_m, max_froude)
 
-    def columns(p, trim):
-        f = hull.forces(p["speed_mps"], p["heel_deg"], trim, p["leeway_deg"], displacement_kg,
-                        sea, p["rudder_deg"])
-        out = {c: f[c].to_numpy() for c in _HULL_COLUMNS}
+    def columns(p, trim, n_rudder=1):
+        f = _rudder_grid_forces(hull, p, trim, n_rudder, displacement_kg, sea)
+        out = {c: np.asarray(f[c]) for c in _HULL_COLUMNS}
         out["pitch_moment_Nm"] = _hydrodynamic_pitch(out["pitch_moment_Nm"], trim,
                                                      hull.geometry, sea.rho)
         return out
@@ -337,7 +370,7 @@ def tabulate_delft(hull, displacement_kg: float, sea=None, speeds=None, heels=No
     ref = columns({k: a[::n] for k, a in tpts.items()}, 0.0)
     at = columns(tpts, tpts["trim_deg"])
     increments = {c: at[c] - np.repeat(ref[c], n) for c in _HULL_COLUMNS}
-    return _hull_table("hull", columns(pts, 0.0), axes, shape,
+    return _hull_table("hull", columns(pts, 0.0, len(axes[3])), axes, shape,
                        trim=(increments, trim_axes, tshape), trim_ref=0.0)
 
 
@@ -474,16 +507,15 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         # (the trim tables).
         increment = not fitted_rudder and bool(np.any(pts["rudder_deg"] != 0.0))
         if increment:
-            with_rudder = delft.forces(pts["speed_mps"], pts["heel_deg"], full_trim,
-                                       pts["leeway_deg"], displacement_kg, sea,
-                                       pts["rudder_deg"])
+            with_rudder = _rudder_grid_forces(delft, pts, full_trim, n_same, displacement_kg,
+                                              sea)
         pts = {k: np.asarray(a)[::n_same] for k, a in pts.items()}
         v = pts["speed_mps"]
         trim = full_trim[::n_same]
         # the Delft hull without its rudder: for the rudder's increment, else its wetted area
         # alone (the trim tables)
-        no_rudder = delft.forces(v, pts["heel_deg"], trim, pts["leeway_deg"],
-                                 displacement_kg, sea, 0.0) \
+        no_rudder = _forces(delft, v, pts["heel_deg"], trim, pts["leeway_deg"],
+                            displacement_kg, sea, 0.0) \
             if increment or not hasattr(delft, "wetted_area_m2") else None
         v_fit = np.clip(v, tested_speeds[0], tested_speeds[-1])
         # Beyond the tested speeds a force or moment keeps its coefficient (goes as V^2).
@@ -526,13 +558,14 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
                   for c, r in zip(_HULL_COLUMNS, FITTED_RESPONSES)}
         if "ct_ship" in fitted.models:
             if no_rudder is not None:
-                area = no_rudder["wetted_area_m2"].to_numpy()
+                area = np.asarray(no_rudder["wetted_area_m2"])
             else:
                 heels, back = np.unique(pts["heel_deg"], return_inverse=True)
                 area = delft.wetted_area_m2(heels, displacement_kg, sea)[back.ravel()]
             model = fitted.models["ct_ship"]
             source = fitted.friction
-            ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea) \
+            ct = _ct_beyond_speeds(model, source, points, predict("ct_ship"), v, sea,
+                                   distinct) \
                 + curve_offset(getattr(fitted, "upright_curve", None), model, source, v, sea)
             values["drag_N"] = ct * 0.5 * sea.rho * v**2 * area
         if PITCH_RESPONSE in fitted.models:
@@ -548,8 +581,8 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         for c in _HULL_COLUMNS:
             values[c] = np.repeat(values[c], n_same)
             if increment:
-                values[c] = values[c] + (with_rudder[c].to_numpy()
-                                         - np.repeat(no_rudder[c].to_numpy(), n_same))
+                values[c] = values[c] + (np.asarray(with_rudder[c])
+                                         - np.repeat(np.asarray(no_rudder[c]), n_same))
         return values
 
     trim_part = None
@@ -597,17 +630,40 @@ class _Distinct:
             for i, f in enumerate(model.factors):
                 lv = np.asarray(f.levels, dtype=float)
                 clamped[:, i] = np.clip(x[:, i], lv[0], lv[-1])
-                values, index = np.unique(clamped[:, i], return_inverse=True)
-                code = code * len(values) + index.ravel()
-            _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+                values, index = _unique_inverse(clamped[:, i])
+                code = code * len(values) + index
+            first, inverse = _first_and_inverse(code)
             # the points dict is held so that its id is not reused while it is a key
-            self._found[key] = (clamped[first], inverse.ravel(), points)
+            self._found[key] = (clamped[first], inverse, points)
         return self._found[key]
 
     def predict(self, model, points, square_axes=()) -> np.ndarray:
         """``model.predict(points, square_axes=square_axes)``, each distinct point once."""
         rows, inverse, _ = self._points(model, points)
         return model.predict(rows, square_axes=square_axes)[inverse]
+
+
+def _unique_inverse(values: np.ndarray):
+    """``np.unique(values, return_inverse=True)``, the same arrays in a single sort (a
+    third faster: the tabulation codes some hundred thousand points)."""
+    if np.isnan(values).any():
+        values, index = np.unique(values, return_inverse=True)
+        return values, index.ravel()
+    s = np.sort(values)
+    distinct = s[np.r_[True, s[1:] != s[:-1]]]
+    return distinct, np.searchsorted(distinct, values)
+
+
+def _first_and_inverse(code: np.ndarray):
+    """``np.unique(code, return_index=True, return_inverse=True)[1:]`` of integer codes:
+    each distinct code's first place (the sort is stable, as numpy's for ``return_index``)
+    and every code's rank among the distinct ones."""
+    order = np.argsort(code, kind="stable")
+    ordered = code[order]
+    new = np.r_[True, ordered[1:] != ordered[:-1]]
+    inverse = np.empty(len(code), np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    return order[new], inverse
 
 
 def curve_pchip(curve):
@@ -679,7 +735,7 @@ def _key(model, points: dict, name: str) -> str:
 
 
 def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.ndarray,
-                      sea) -> np.ndarray:
+                      sea, distinct: "_Distinct | None" = None) -> np.ndarray:
     """The fitted CT (``ct``, predicted at ``points``) at speeds ``v``, carried beyond the
     tested speeds the ITTC way.
 
@@ -691,7 +747,8 @@ def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.n
     increment of heel and leeway over upright (induced drag, mostly) keeps its coefficient;
     above the fastest the residue keeps its last tested value (an underestimate past the
     hump: test up to the fastest speed the boat sails). Otherwise CT is held at its edge
-    values.
+    values. ``distinct``: the predictions made through it (each distinct point once, the
+    same values).
     """
     from carene.fits.friction import ittc1957
 
@@ -701,18 +758,19 @@ def _ct_beyond_speeds(model, source: dict, points: dict, ct: np.ndarray, v: np.n
     lv = np.asarray(model.factors[0].levels, float)
     friction = lambda speed: ff * ittc1957(speed * lwl / sea.nu)  # noqa: E731
     square = ("leeway",) if model.symmetry == "even" else ()
+    predict = model.predict if distinct is None else (
+        lambda at, square_axes: distinct.predict(model, at, square_axes))
     ct = np.array(ct, dtype=float)
     for mask, level in ((v < lv[0], lv[0]), (v > lv[-1], lv[-1])):
         if not mask.any():
             continue
         at = {k: np.broadcast_to(a, v.shape)[mask] for k, a in points.items()}
         at[_key(model, at, "speed")] = np.full(int(mask.sum()), level)
-        edge = model.predict(at, square_axes=square)
+        edge = predict(at, square_axes=square)
         if level == lv[0]:
             zero = 0.0 * edge
-            upright = model.predict({**at, **{_key(model, at, n): zero for n in ("heel",
-                                                                                 "leeway")}},
-                                    square_axes=square)
+            upright = predict({**at, **{_key(model, at, n): zero for n in ("heel", "leeway")}},
+                              square_axes=square)
             residue = (upright - friction(level)) * (v[mask] / level) ** 4 + (edge - upright)
         else:
             residue = edge - friction(level)
@@ -1118,6 +1176,8 @@ class VPP:
 
     @staticmethod
     def _frame(rows) -> pd.DataFrame:
+        import pandas as pd      # here, where the table is made (the race's scan needs none)
+
         return pd.DataFrame(rows).drop(columns=["_x"]).astype({"converged": bool})
 
     def _wind_speed_set(self, tws, twa_deg):
@@ -1364,4 +1424,6 @@ def best_vmg(polar: pd.DataFrame, vpp: "VPP | None" = None) -> pd.DataFrame:
                         f"{side}_outside_tested_box": bool(src.get("outside_tested_box", False)),
                         f"{side}_at_table_bound": bool(src.get("at_table_bound", False))})
         rows.append(row)
+    import pandas as pd
+
     return pd.DataFrame(rows)
