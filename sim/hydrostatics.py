@@ -101,6 +101,9 @@ def righting_arm(boat, phi, ca, kind: str | None = None, rho: float = SEA_DENSIT
             raise ValueError("the boat file has no GZ curve ([mass] gz_heel_deg, gz_m)")
         fn = _curve(boat.mass.gz_curve)
         top = float(boat.mass.gz_curve[-1][0])
-        deg = ca.fmin(ca.fabs(phi) * 180 / np.pi, top)
-        return ca.sign(phi) * fn(deg)
+        deg = phi * 180 / np.pi
+        # odd in heel, each side its own branch: sign(phi) fn(|phi|) had a zero derivative at
+        # upright (the derivatives of sign and fabs are zero there), so that the VPP's
+        # Newton-KKT checks certified upright points that were not optima (YD-41 at 12 kn)
+        return ca.if_else(deg >= 0, fn(ca.fmin(deg, top)), -fn(ca.fmin(-deg, top)))
     raise ValueError(f"righting arm {kind!r}: expected one of {', '.join(KINDS)}")

@@ -300,3 +300,32 @@ def test_beat_angle_where_a_vpp_of_this_size_puts_it(vpp):
     best = best_vmg(polar, vpp)
     assert best["upwind_optimised"].all() and not best["upwind_at_twa_bound"].any()
     assert best["upwind_twa_deg"].between(38.0, 45.0).all(), best["upwind_twa_deg"]
+
+
+def test_a_gz_curve_has_its_slope_at_upright():
+    """A GZ curve made odd as sign(phi) GZ(|phi|) had a zero derivative at upright: the
+    Newton-KKT path's checks then certified upright beats that were no optima (YD-41, whose
+    boat file has a GZ curve, at 12 kn: heel 0, 5.94 kn at 37.5 deg, where heeling pays and
+    SQP alone found 6.98 kn; the review of round 17). The slope at 0 is the curve's own, and
+    the fast path's polar is SQP's there."""
+    import casadi as ca
+
+    from carene.sim.hydrostatics import righting_arm
+
+    boat = read_boat(ROOT / "data" / "yd41.toml")
+    assert boat.mass.gz_curve
+    phi = ca.SX.sym("phi")
+    gz = righting_arm(boat, phi, ca, "curve")
+    f = ca.Function("f", [phi], [gz, ca.jacobian(gz, phi)])
+    h = 1e-7
+    right = (float(f(h)[0]) - float(f(0.0)[0])) / h
+    assert right > 1.0                                 # m per rad: GM of a few metres
+    assert float(f(0.0)[1]) == pytest.approx(right, rel=1e-5)
+    assert float(f(-0.1)[0]) == pytest.approx(-float(f(0.1)[0]))   # odd
+    hull = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
+    twa = [30.0, 37.5, 45.0, 52.5]
+    fast = VPP(boat, hull).polar([12.0], twa)
+    sqp = VPP(boat, hull, newton=False).polar([12.0], twa)
+    assert fast["converged"].all() and sqp["converged"].all()
+    np.testing.assert_allclose(fast["speed_kn"], sqp["speed_kn"], atol=1e-6)
+    assert (fast["heel_deg"] > 1.0).all()
