@@ -93,7 +93,7 @@ def write_outputs(items, force: bool = False, inputs=(), cancelled=None,
         for path, text in items:
             if path.exists() and not force:
                 raise InputError("exists; pass --force to overwrite it", str(path))
-            staged.append((_stage(path, text), path))
+            _stage(path, text, staged)
         if cancelled is not None and cancelled():
             raise KeyboardInterrupt
         with _signals_held():
@@ -144,31 +144,35 @@ class _signals_held:
         return False
 
 
-def _stage(path: Path, text) -> str:
-    """``text`` written to a temporary file beside ``path`` (its name returned), with an
-    ordinary file's permissions; removed again if anything fails or an interrupt comes."""
-    tmp = ""
+def _stage(path: Path, text, staged: list) -> str:
+    """``text`` written to a temporary file beside ``path`` (its name returned, and appended
+    with ``path`` to ``staged`` as soon as it exists, so that the caller's cleanup finds it),
+    with an ordinary file's permissions; removed again if anything fails or an interrupt
+    comes."""
+    tmp, fd = "", None
     try:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            # held back while the file is made and named here: an interrupt between the
-            # two left a stray temporary file
+            # held back while the file is made and recorded: an interrupt between the two
+            # left a stray temporary file
             with _signals_held():
                 fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
                                            suffix=".tmp")
+                staged.append((tmp, path))
         except OSError as e:   # a folder that cannot hold it (read-only, a file, a full disk)
             raise InputError(f"cannot be written: {e.strerror or e}", str(path)) from None
         with _removed_on_failure(tmp, path):
-            if isinstance(text, bytes):
-                with os.fdopen(fd, "wb") as fh:
-                    fh.write(text)
-            else:
-                with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                    fh.write(text)
+            fh = os.fdopen(fd, "wb") if isinstance(text, bytes) else \
+                os.fdopen(fd, "w", encoding="utf-8", newline="")
+            fd = None                       # the file object closes it from here
+            with fh:
+                fh.write(text)
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; an output is an ordinary file
     except BaseException:
+        if fd is not None:                  # interrupted before the file object took it
+            os.close(fd)
         if tmp:
             Path(tmp).unlink(missing_ok=True)
         raise
@@ -195,7 +199,13 @@ def write_atomic(path, text, force: bool) -> None:
     path = Path(path)
     if path.exists() and not force:
         raise InputError("exists; pass --force to overwrite it", str(path))
-    _replace(_stage(path, text), path)
+    staged: list = []
+    try:
+        _replace(_stage(path, text, staged), path)
+        staged = []
+    finally:
+        for tmp, _ in staged:       # an interrupt between the staging and the rename
+            Path(tmp).unlink(missing_ok=True)
 
 
 def _replace(tmp: str, path: Path, written: str = "") -> None:

@@ -110,11 +110,11 @@ files = [d / n for n in ("race.csv", "race.summary.json", "race.png")]
 for f in files:
     f.write_text("old")
 real, calls = outputs._stage, []
-def interrupted_at_the_second(path, text):
+def interrupted_at_the_second(path, text, staged):
     calls.append(path)
     if len(calls) == 2:
         raise KeyboardInterrupt
-    return real(path, text)
+    return real(path, text, staged)
 outputs._stage = interrupted_at_the_second
 try:
     outputs.write_outputs([(f, "new") for f in files], force=True)
@@ -139,7 +139,7 @@ except KeyboardInterrupt:
 def test_an_interrupt_as_a_temporary_file_is_made_leaves_none(tmp_path):
     """A Ctrl-C between the temporary file's making and its name being known (inside
     mkstemp) left a stray hidden file beside the output; it is now held for that moment and
-    the file removed."""
+    the file removed, its descriptor closed (the review found it left open)."""
     out = _in_a_main_thread(f"""
 import os, signal, tempfile
 from pathlib import Path
@@ -151,12 +151,19 @@ def signalled_mkstemp(*a, **k):
     os.kill(os.getpid(), signal.SIGINT)
     return made
 tempfile.mkstemp = signalled_mkstemp
+fds = len(os.listdir("/proc/self/fd"))
 try:
     outputs.write_outputs([(d / "polar.csv", "new")])
 except KeyboardInterrupt:
     print("interrupted:", sorted(p.name for p in d.iterdir()))
+try:
+    outputs.write_atomic(d / "polar.csv", "new", force=False)
+except KeyboardInterrupt:
+    print("interrupted:", sorted(p.name for p in d.iterdir()))
+# the descriptor of the file removed is closed too (it was left open, one an interrupt)
+print("descriptors left open:", len(os.listdir("/proc/self/fd")) - fds)
 """)
-    assert out.strip() == "interrupted: []"
+    assert out.splitlines() == ["interrupted: []", "interrupted: []", "descriptors left open: 0"]
 
 
 def test_an_interrupt_once_the_outputs_are_written_says_so(tmp_path):
