@@ -389,11 +389,15 @@ def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
                        tolerance: float = MISMATCH_TOLERANCE) -> list[str]:
     """What keeps a fitted hull (ship scale) from being the boat's: its ship LWL more than
     ``tolerance`` from the boat's ``lwl_m``, or the boat's ``displacement_kg`` more than
-    ``tolerance`` outside the displacements tested (or from the one a campaign held). Each with the figures; empty when the
-    hull file fits the boat (or says nothing to judge by)."""
+    ``tolerance`` outside the displacements tested (or from the one a campaign held). Each
+    with the figures; empty when the hull file fits the boat or says nothing to judge by (a
+    model-scale hull: its lengths and masses are the model's, and its scale is refused on
+    its own)."""
     out = []
     ph = getattr(fitted, "physics", None)
-    if ph is not None and ph.lwl_m and getattr(fitted, "scale", "ship") == "ship":
+    if getattr(fitted, "scale", "ship") != "ship":
+        return out
+    if ph is not None and ph.lwl_m:
         off = lwl_m / ph.lwl_m - 1.0
         if abs(off) > tolerance:
             out.append(f"the boat's LWL {lwl_m:.3f} m is {100 * off:+.0f} % from the hull "
@@ -413,10 +417,13 @@ def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
                 break
     if box is not None and not box[0] * (1 - tolerance) <= displacement_kg \
             <= box[1] * (1 + tolerance):
-        tested = (f"{box[0]:.0f} kg, the one displacement tested" if box[0] == box[1]
-                  else f"tested {box[0]:.0f} to {box[1]:.0f} kg")
-        out.append(f"the boat's displacement {displacement_kg:.0f} kg is outside the hull's "
-                   f"{tested} (ship scale)")
+        if box[0] == box[1]:
+            out.append(f"the boat's displacement {displacement_kg:.0f} kg is "
+                       f"{100 * (displacement_kg / box[0] - 1):+.0f} % from the one the hull "
+                       f"was tested at, {box[0]:.0f} kg (ship scale)")
+        else:
+            out.append(f"the boat's displacement {displacement_kg:.0f} kg is outside the "
+                       f"hull's tested {box[0]:.0f} to {box[1]:.0f} kg (ship scale)")
     return out
 
 

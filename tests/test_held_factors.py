@@ -125,8 +125,8 @@ def test_example_runs_through_tank_scale_fit_and_vpp(tmp_path, cli):
     heavy.write_text((init / "boat.toml").read_text().replace("displacement_kg = 1800.0",
                                                               "displacement_kg = 2000.0"))
     code, out, err = cli("vpp", heavy, "--hull", hull, "--tws", "10", "--twa", "60")
-    assert code == 2 and "the boat's displacement 2000 kg is outside the hull's 179" in err
-    assert "the one displacement tested" in err and "--allow-mismatch" in err
+    assert code == 2 and "the boat's displacement 2000 kg is +11 % from the one the hull " \
+        "was tested at, 179" in err and "--allow-mismatch" in err
     code, out, err = cli("vpp", heavy, "--hull", hull, "--tws", "10", "--twa", "60", "--json",
                          "--allow-mismatch")
     assert code == 0, err

@@ -534,6 +534,11 @@ def test_vpp_refuses_a_hull_file_tested_for_another_boat(fitted):
                             speeds=np.linspace(0.5, 5.0, 6), heels=np.linspace(0, 30, 4),
                             leeways=np.linspace(-6, 6, 5), rudders=np.linspace(-10, 10, 5))
     assert table.box["mismatch"] == found
+    # A model-scale hull is judged by nothing here (its lengths and masses are the model's:
+    # its 112 kg read as "the one displacement tested, ship scale" to a library caller)
+    from dataclasses import replace as _replace
+
+    assert hull_boat_mismatch(_replace(fitted, scale="model"), 10.0, 5000.0) == []
 
 
 def test_held_displacement_outside_the_tested_box_is_flagged(fitted):
