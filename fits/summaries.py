@@ -87,16 +87,19 @@ def hull_error_strata(hull) -> dict:
     return out
 
 
-def fit_notes(hull, folds_asked: int, degree_asked) -> list:
+def fit_notes(hull, folds_asked: int, degree_asked, folds_given: bool = True) -> list:
     """What a fit did other than asked: fewer folds than ``folds_asked`` (one configuration
-    per fold at most: cross-validation leaves out configurations), an order-3 degree
-    (``degree_asked``) that smooths nothing (no factor has more levels than it fits)."""
+    per fold at most: cross-validation leaves out configurations; ``folds_given``: asked by
+    the user, else the default), an order-3 degree (``degree_asked``) that smooths nothing
+    (no factor has more levels than it fits)."""
     out = []
     used = {et.folds for et in hull.error_tables.values() if hasattr(et, "folds")}
     if used and max(used) < folds_asked:
         n = max(used)
-        out.append(f"{folds_asked} folds asked, {n} made: cross-validation leaves out whole "
-                   f"configurations, and there are {n} (leave-one-configuration-out)")
+        asked = f"{folds_asked} folds asked" if folds_given else \
+            f"the default {folds_asked} folds"
+        out.append(f"{asked}, {n} made: cross-validation leaves out whole configurations, "
+                   f"and there are {n} (leave-one-configuration-out)")
     if degree_asked and hull.order_asked >= 3 and hull.order3_degree is None:
         out.append(f"order-3 degree {degree_asked} smooths nothing (no factor has more than "
                    f"{degree_asked + 1} levels): the order-3 tables are full")

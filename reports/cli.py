@@ -222,6 +222,7 @@ def scale(
 
 @app.command()
 def fit(
+    ctx: typer.Context,
     campaign: Path = typer.Argument(..., help="Campaign file (TOML)."),
     fullscale_csv: Path = typer.Argument(..., help="Reduced measurements (`carene scale`)."),
     out: Path = typer.Option(..., "--out", help="Write the fitted hull (JSON) here."),
@@ -269,7 +270,8 @@ def fit(
     summary = {**hull.summary_dict(bool(c.plan.whole_plots)), "out": str(out)}
     from carene.fits.summaries import fit_notes
 
-    summary["notes"] = summary.get("notes", []) + fit_notes(hull, folds, degree)
+    folds_given = ctx.get_parameter_source("folds").name != "DEFAULT"
+    summary["notes"] = summary.get("notes", []) + fit_notes(hull, folds, degree, folds_given)
     finish(as_json, summary, lambda: (show.print_fit(hull, summary.get("error_strata")),
                                       show.notes(summary["notes"])), out)
 

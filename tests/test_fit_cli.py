@@ -168,3 +168,19 @@ def test_what_the_fit_did_other_than_asked_is_said(tmp_path, cli, fullscale):
                             "--json")
     s = json.loads(stdout)
     assert code == 0 and s["order3_degree"] == 7 and not s["notes"]
+
+
+def test_the_default_folds_are_not_said_to_be_asked():
+    """A campaign of fewer configurations than the default 10 folds: the note says the
+    default, not "10 folds asked" of a user who asked nothing (the review)."""
+    from types import SimpleNamespace
+
+    from carene.fits.summaries import fit_notes
+
+    hull = SimpleNamespace(error_tables={"ct_ship": SimpleNamespace(folds=6)}, order_asked=2,
+                           order3_degree=None)
+    (note,) = fit_notes(hull, 10, None, folds_given=False)
+    assert note.startswith("the default 10 folds, 6 made")
+    (note,) = fit_notes(hull, 10, None, folds_given=True)
+    assert note.startswith("10 folds asked, 6 made")
+    assert fit_notes(hull, 6, None, folds_given=False) == []
