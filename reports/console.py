@@ -414,7 +414,9 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
         row = []
         for key, _ in cols:
             v = r[key]
-            if key == metric and f"{key} min" in table:
+            if key == "heldout_ct_mean %" and v != v:
+                row.append("none untested")     # a full factorial leaves no combination out
+            elif key == metric and f"{key} min" in table:
                 row.append(f"{v:.2f} ({r[f'{key} min']:.2f}–{r[f'{key} max']:.2f})")
             elif isinstance(v, bool) or key == "pareto":
                 row.append("yes" if v else "")
@@ -425,7 +427,10 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
         t.add_row(*row)
     console.print(t)
     picked, what = summary["picked"], metric.replace(" %", "")
-    if picked is None:
+    if picked is None and metric == "heldout_ct_mean %" and not table[metric].notna().any():
+        console.print("no plan leaves a level combination untested: the held-out CT error "
+                      "is not defined (--boat judges the plans by the polar instead)")
+    elif picked is None:
         console.print(f"no plan reaches {what} <= {target:g} % on the campaign's hull")
     else:
         console.print(f"[bold]pick[/bold] for {what} <= {target:g} %: "

@@ -250,8 +250,10 @@ def rehearse_job(job: RehearsalJob) -> dict:
         rec[f"{col} in-sample %"] = float(et.in_sample.loc["mean |rel. error| %", top])
         rec[f"{col} cv %"] = float(et.cross_validated.loc["mean |rel. error| %", top])
     # CT at the untested level combinations against the truth there.
+    # the truth at the campaign's held factors too (without them the truth's run sheet had
+    # no trim or displacement column: a KeyError's traceback on the heel-leeway example)
     cmp = compare_to_truth(red.table, c.factors, hull_model, red.settings,
-                           vt.get("water_temp_C", 15.0), c.tank.water)
+                           vt.get("water_temp_C", 15.0), c.tank.water, held=c.held_columns)
     ct = hull.models["ct_ship"]
     ship_levels = {f.name: np.asarray(f.levels) for f in hull.factors}
     codes = np.column_stack([f.codes(cmp.grid[:, i]) for i, f in enumerate(c.factors)])

@@ -208,3 +208,22 @@ def test_rehearsal_tows_the_model_as_the_campaign_stimulates_it(small):
     assert "error" not in stimulated and abs(stimulated["form_factor"] - 1.08) < 1e-3
     with pytest.raises(InputError, match="no rehearsed plan"):
         rehearsal.rehearse(laminar, [cand], seeds=(1,), perturbed=False, workers=1, perfect=True)
+
+
+def test_a_campaign_with_held_factors_rehearses(tmp_path, cli):
+    """The heel-leeway example holds trim and displacement: the truth's run sheet lacked
+    their columns and `carene rehearse` ended in a KeyError's traceback (the review). Its
+    full factorial leaves no combination untested: the table says so instead of "nan", and
+    no plan is said to miss a target that is not defined."""
+    example = ROOT / "data" / "campaign_heel_leeway.toml"
+    out = tmp_path / "r.csv"
+    code, stdout, err = cli("rehearse", example, "--seeds", "1", "--budgets", "45", "--out",
+                            out)
+    assert code == 0, err
+    assert "none untested" in stdout and "nan" not in stdout
+    assert "the held-out CT error is not defined" in " ".join(stdout.split())
+    import pandas as pd
+
+    plans = pd.read_csv(out)
+    assert (plans["configurations"] == 45).all() and plans["heldout_ct_mean %"].isna().all()
+    assert plans["ct_ship cv %"].notna().all()
