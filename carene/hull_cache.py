@@ -70,11 +70,14 @@ def cache_dir() -> Path:
 
 def table_key(hull_bytes: bytes | None, arguments) -> str:
     """The entry's name: SHA-256 of the hull file's bytes, ``repr(arguments)`` (what else
-    the table depends on, reproducible: numbers, strings, frozen dataclasses) and carene's
-    source digest."""
+    the table depends on, reproducible: numbers, strings, frozen dataclasses), carene's
+    source digest, the Delft coefficients' and numpy's version (its LAPACK makes the
+    splines' coefficients: another numpy may round them otherwise)."""
+    import numpy as np
+
     h = hashlib.sha256(FORMAT.encode())
     for part in (hull_bytes or b"", repr(arguments).encode(), _source_digest().encode(),
-                 _regressions_digest().encode()):
+                 _regressions_digest().encode(), np.__version__.encode()):
         h.update(hashlib.sha256(part).digest())
     return h.hexdigest()
 

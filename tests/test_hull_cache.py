@@ -91,6 +91,13 @@ def test_a_changed_hull_file_boat_or_code_misses(cache, boat, hull_file, monkeyp
     assert hull_cache.cached_table(data, args, tabulate)[1] is False
     assert len(calls) == 3
     monkeypatch.undo()
+    # another numpy (its LAPACK rounds the splines' coefficients): another key
+    import numpy as np
+
+    key = hull_cache.table_key(data, args)
+    monkeypatch.setattr(np, "__version__", np.__version__ + ".other")
+    assert hull_cache.table_key(data, args) != key
+    monkeypatch.undo()
 
     # through the command line's path: a heavier boat is another table
     monkeypatch.setenv("CARENE_CACHE_DIR", str(cache))
