@@ -24,6 +24,7 @@ Nothing here reads or writes files.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -47,6 +48,8 @@ N_TRIM = 3             # reef, flat, crew hike, per boat (parameters)
 #: models (held, so that the ids stay theirs) and righting arm: the last few are kept.
 _KINDS: OrderedDict = OrderedDict()
 _KINDS_KEPT = 2
+#: Simulators built in several threads share ``_KINDS`` and a kind's lazily built parts.
+_KINDS_LOCK = threading.RLock()
 
 
 class _TableProbe:
@@ -274,32 +277,33 @@ class Simulator:
         (flow x, y, lift, drag, effective height, centre of effort x, y)`` in the free wind
         (the interaction's first pass); ``ce_xy(x)``; ``ce_z``; ``out_names``."""
         key = (id(setup.boat), id(setup.table), id(setup.models), setup.gz)
-        if key not in self._kinds:
-            # built by an earlier simulator of the same (frozen) boat and table on the
-            # default models (the helm's check, then the race): the functions depend on
-            # nothing else. Models of one's own (a mutable dict) are built each time.
-            refs = (setup.boat, setup.table)
-            held = _KINDS.get(key) if setup.models is None else None
-            if held is not None and all(a is b for a, b in zip(held[0], refs)):
-                _KINDS.move_to_end(key)
-                kind = held[1]
-            else:
-                kind = self._build_kind(setup, ca)
-                if setup.models is None:
-                    _KINDS[key] = (refs, kind)
-                    while len(_KINDS) > _KINDS_KEPT:
-                        _KINDS.popitem(last=False)
-            self._kinds[key] = kind
-        kind = self._kinds[key]
-        if self.interaction is not None and kind["sails"] is None \
-                and kind["part"]["models"].get("sails") is not None:
-            part, (x, p, air) = kind["part"], kind["symbols"]
-            first = self._sails_only(part, air, ca)
-            kind["sails"] = ca.Function("sails_free", [x, p, air], [ca.vertcat(
-                first["flow"][0], first["flow"][1], first["lift"], first["drag"],
-                first["h_eff"], *part["ce_xy"])])
-            kind["ce_z"] = first["ce_z"]
-        return kind
+        with _KINDS_LOCK:
+            if key not in self._kinds:
+                # built by an earlier simulator of the same (frozen) boat and table on the
+                # default models (the helm's check, then the race): the functions depend on
+                # nothing else. Models of one's own (a mutable dict) are built each time.
+                refs = (setup.boat, setup.table)
+                held = _KINDS.get(key) if setup.models is None else None
+                if held is not None and all(a is b for a, b in zip(held[0], refs)):
+                    _KINDS.move_to_end(key)
+                    kind = held[1]
+                else:
+                    kind = self._build_kind(setup, ca)
+                    if setup.models is None:
+                        _KINDS[key] = (refs, kind)
+                        while len(_KINDS) > _KINDS_KEPT:
+                            _KINDS.popitem(last=False)
+                self._kinds[key] = kind
+            kind = self._kinds[key]
+            if self.interaction is not None and kind["sails"] is None \
+                    and kind["part"]["models"].get("sails") is not None:
+                part, (x, p, air) = kind["part"], kind["symbols"]
+                first = self._sails_only(part, air, ca)
+                kind["sails"] = ca.Function("sails_free", [x, p, air], [ca.vertcat(
+                    first["flow"][0], first["flow"][1], first["lift"], first["drag"],
+                    first["h_eff"], *part["ce_xy"])])
+                kind["ce_z"] = first["ce_z"]
+            return kind
 
     def _build_kind(self, setup, ca):
         x = ca.SX.sym("x", N_STATES)

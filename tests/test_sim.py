@@ -376,3 +376,36 @@ def test_wake_reduces_the_wind_behind_a_boat_and_vortex_is_antisymmetric():
     a = v.disturbance((5.0, 3.0), (0.0, 0.0), flow, 500.0, 0.0, 10.0, ca)
     b = v.disturbance((-5.0, -3.0), (0.0, 0.0), flow, 500.0, 0.0, 10.0, ca)
     np.testing.assert_allclose(np.array(a, float), -np.array(b, float), atol=1e-12)
+
+
+def test_simulators_built_in_threads_are_the_serial_ones(boat, table, vpp):
+    """The kinds of boats built once for the process (``simulator._KINDS``) are shared by
+    simulators made in several threads, under a lock: each thread's run is the serial one.
+    (The code before the lock passed this too: the hazard it guards, two threads evicting
+    and building kinds at once, was named by a review, not seen.)"""
+    import threading
+
+    from carene.sim import simulator as simmod
+
+    point = vpp.point(8 * KNOT, 50.0)
+    awa = point["awa_deg"] - point["leeway_deg"]
+
+    def run():
+        setup = BoatSetup("A", boat, table, ((0.0, ApparentWindHold(awa, 1.0, 0.2)),),
+                          initial={"psi": np.radians(-45.0)}, reef=point["reef"],
+                          flat=point["flat"], crew=point["crew"])
+        return Simulator([setup], Wind(8 * KNOT), Interaction()).run(5.0).boat("A")
+
+    simmod._KINDS.clear()
+    serial = run()
+    simmod._KINDS.clear()
+    out = [None] * 4
+    threads = [threading.Thread(target=lambda i=i: out.__setitem__(i, run())) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for o in out:
+        assert o is not None
+        np.testing.assert_array_equal(o[["x0_m", "speed_mps", "heel_deg"]].to_numpy(),
+                                      serial[["x0_m", "speed_mps", "heel_deg"]].to_numpy())
