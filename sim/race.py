@@ -41,7 +41,8 @@ def upwind_target(vpp, tws_kn: float, twa_deg=None) -> dict:
     Where the optimisation does not converge the scan's best point is given, with
     ``optimised`` False."""
     twa_deg = np.arange(30.0, 61.0, 5.0) if twa_deg is None else np.asarray(twa_deg, float)
-    ok = [r for r in _polar_rows(vpp, [tws_kn], twa_deg) if r["converged"]]
+    # the polar's rows, not its table (pandas, 0.19 s to import for a scan of seven points)
+    ok = [r for r in vpp.polar_rows([tws_kn], twa_deg) if r["converged"]]
     if not ok:
         raise SimulationError(f"the VPP found no upwind equilibrium at {tws_kn:g} kn")
     # the first of the fastest to windward (as pandas' idxmax took it; NaN never the best)
@@ -57,32 +58,6 @@ def upwind_target(vpp, tws_kn: float, twa_deg=None) -> dict:
     best["optimised"] = optimised
     best["instrument_awa_deg"] = best["awa_deg"] - best["leeway_deg"]
     return best
-
-
-def _polar_rows(vpp, tws_kn, twa_deg) -> list:
-    """The rows of ``vpp.polar(tws_kn, twa_deg)`` (dicts), the same points solved the same
-    way, without making its table: the polar's rows pass through its ``_frame`` (the one
-    place it uses pandas, 0.19 s to import for a scan of seven points), which is stood in
-    for on this instance while the scan runs. A polar that makes its table another way, or
-    uses it further, is asked again for its table (the same rows)."""
-    rows = []
-
-    def keep(found):
-        rows.extend(found)
-        return None
-
-    vpp._frame = keep
-    try:
-        table = vpp.polar(tws_kn, twa_deg)
-    except Exception:      # noqa: BLE001  (its own fault, if any, is raised again below)
-        table = rows = None
-    finally:
-        del vpp._frame
-    if table is None and rows:
-        return rows
-    if table is None:
-        table = vpp.polar(tws_kn, twa_deg)
-    return table.to_dict("records")
 
 
 def steady_initial_state(point: dict, tack: int, wind_from_deg: float = 0.0) -> dict:

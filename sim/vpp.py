@@ -1118,7 +1118,14 @@ class VPP:
         return self._kite
 
     def polar(self, tws_kn, twa_deg) -> pd.DataFrame:
-        """The polar table: every TWS and TWA, with status (rows are never dropped).
+        """The polar table: every TWS and TWA, with status (rows are never dropped);
+        :meth:`polar_rows` made a table."""
+        return self._frame(self.polar_rows(tws_kn, twa_deg))
+
+    def polar_rows(self, tws_kn, twa_deg) -> list[dict]:
+        """The polar's rows, TWS by TWS and TWA by TWA (dicts of :meth:`polar`'s columns, and
+        ``_x``, the point's unknowns), before they are made a table (what needs no pandas
+        takes them: the race's upwind scan).
 
         With a spinnaker, the points from :data:`SPINNAKER_MIN_TWA_DEG` are solved with each
         sail set where it can win and the faster converged one is kept; the ``sails``
@@ -1131,7 +1138,7 @@ class VPP:
         """
         down = [a for a in twa_deg if a >= SPINNAKER_MIN_TWA_DEG]
         if not (self.spinnaker and down):
-            return self._polar_set(tws_kn, twa_deg)
+            return self._polar_set_rows(tws_kn, twa_deg)
         kite = self.for_sails("main+spinnaker")
         up = list(twa_deg)
         jib_grid, kite_grid = {}, {}
@@ -1155,7 +1162,7 @@ class VPP:
                 take = k is not None and k["converged"] and (
                     j is None or not j["converged"] or k["speed_kn"] > j["speed_kn"])
                 rows.append(k if take else j)
-        return self._frame(rows)
+        return rows
 
     def _wind_speed(self, kite, tws, up, down):
         """One TWS of :meth:`polar`, the forward and back passes of both sail sets: the main
@@ -1188,7 +1195,7 @@ class VPP:
         return pd.DataFrame(rows).drop(columns=["_x"]).astype({"converged": bool})
 
     def _wind_speed_set(self, tws, twa_deg):
-        """One TWS of :meth:`_polar_set`: its forward and back passes, rows by ``(tws, twa)``."""
+        """One TWS of :meth:`_polar_set_rows`: its forward and back passes, rows by ``(tws, twa)``."""
         grid = {(tws, twa): r for twa, r in self._walk(tws, twa_deg)}
         self._back_pass(grid, tws, list(twa_deg))
         return grid
@@ -1244,8 +1251,8 @@ class VPP:
                         grid[tws, twa] = retry
                         break
 
-    def _polar_set(self, tws_kn, twa_deg) -> pd.DataFrame:
-        """The polar of this VPP's sail set alone (see :meth:`polar`).
+    def _polar_set_rows(self, tws_kn, twa_deg) -> list[dict]:
+        """The polar's rows of this VPP's sail set alone (see :meth:`polar`).
 
         Along each TWS every point starts warm from a secant predictor of the previous
         converged ones, and cold where a branch may have been lost (see :meth:`point`); then,
@@ -1260,7 +1267,7 @@ class VPP:
                                      len(tws_kn) * len(twa_deg)):
             grid.update(rows)
         self._retry(grid, tws_kn, twa_deg)
-        return self._frame([grid[t, a] for t in tws_kn for a in twa_deg])
+        return [grid[t, a] for t in tws_kn for a in twa_deg]
 
 
 def _hull_jacobian(hull, hull_in):

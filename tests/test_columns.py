@@ -138,23 +138,17 @@ def test_hull_file_tables_are_dataframes_when_read():
 
 
 def test_upwind_scan_rows_are_the_polars_rows():
-    """The race's upwind scan takes the polar's rows before its table is made: the same
-    rows as the table's, and a polar that uses its table further still gives them (asked
-    again for its table)."""
+    """The race's upwind scan takes the polar's rows before they are made a table
+    (:meth:`VPP.polar_rows`): the table's rows, the same points solved the same way. (It
+    used to stand in for the VPP's ``_frame`` on the instance: a polar that failed was solved
+    twice, and a caller's own ``_frame`` was deleted; the review.)"""
     from carene.sim.boat import delft_hull, read_boat
-    from carene.sim.race import _polar_rows
     from carene.sim.vpp import VPP, tabulate_delft
 
     boat = read_boat(BOAT)
     table = tabulate_delft(delft_hull(boat), boat.mass.displacement_kg)
     angles = np.arange(30.0, 61.0, 10.0)
-    rows = _polar_rows(VPP(boat, table, spinnaker=False), [5.0], angles)
+    rows = VPP(boat, table, spinnaker=False).polar_rows([5.0], angles)
     theirs = VPP(boat, table, spinnaker=False).polar([5.0], angles).to_dict("records")
     assert [{k: r[k] for k in t} for r, t in zip(rows, theirs)] == theirs
-
-    class Sorted(VPP):
-        def polar(self, tws_kn, twa_deg):
-            return super().polar(tws_kn, twa_deg).sort_values("twa_deg")
-
-    again = _polar_rows(Sorted(boat, table, spinnaker=False), [5.0], angles)
-    assert again == theirs
+    assert all(set(r) == set(theirs[0]) | {"_x"} for r in rows)
