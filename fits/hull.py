@@ -575,7 +575,10 @@ class FittedHull:
             # its columns (the DataFrame is made when first read: see _Frame)
             runs = _columns({rename.get(k, k): np.asarray(v, float)
                              for k, v in d["runs"].items()})
-            n_runs = len(next(iter(runs.values()))) if runs else 0
+            # an empty table ({}: no runs stored) is a DataFrame of no columns, whose truth
+            # is ambiguous: its length taken as such (it was refused, the review)
+            n_runs = len(runs) if not isinstance(runs, dict) else \
+                len(next(iter(runs.values()))) if runs else 0
         models, units, tables, residuals = {}, {}, {}, {}
         if not isinstance(d.get("responses"), dict) or not d["responses"]:
             raise ValueError("the hull file has no responses")

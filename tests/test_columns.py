@@ -135,6 +135,11 @@ def test_hull_file_tables_are_dataframes_when_read():
             {rename.get(k, k): np.asarray(v, float) for k, v in d["runs"].items()}))
     with pytest.raises(ValueError):
         fh._columns({"a": [1.0, 2.0], "b": [1.0]})
+    # a file that stores no runs ({}) loads as it did before the columns (it was refused:
+    # "the truth value of a DataFrame is ambiguous"; the review)
+    d.pop("content_sha256", None)
+    d["runs"] = {}
+    assert len(fh.FittedHull.from_dict(d).runs) == 0
 
 
 def test_upwind_scan_rows_are_the_polars_rows():
