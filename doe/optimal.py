@@ -68,7 +68,11 @@ def d_optimal(levels, n_runs: int, order: int, seed: int = 0, restarts: int = 4,
     ``M^-1`` by two rank-one terms, and the gains of the block's points not yet visited are
     brought up to date by the same two terms (:func:`_exchange_pass`). Blocks grow while no
     point swaps and shrink after a swap. The decisions are the plain point-by-point
-    exchange's (``tests/test_planner.py`` checks the plans equal).
+    exchange's (``tests/test_planner.py`` checks the plans equal), except where a gain lies
+    within rounding of the swap threshold or of a tie, which the order of the sums then
+    decides: in designs at or near saturation (runs within two of the parameters), held by
+    the ridge, 35 of 52 000 random passes in round 17's review. A design kept is regular
+    (:func:`_regular`) whichever way such a decision fell.
 
     The plan is a function of the arguments alone, so the last few are kept for the process
     (``make_plan`` and the command line, run several times in one process, ask for the same
@@ -104,11 +108,24 @@ def _d_optimal(levels, n_runs, order, seed, restarts, max_passes, order3_degree)
                 if not _exchange_pass(f, f_t, rows, ridge, rng.permutation(n_runs), max_block):
                     break
             sign, logdet = np.linalg.slogdet(f[rows].T @ f[rows])
-            if sign > 0 and logdet > best_logdet:
+            if sign > 0 and logdet > best_logdet and _regular(f[rows]):
                 best_rows, best_logdet = rows.copy(), logdet
     if best_rows is None:
         raise ValueError("no non-singular design was found for this model and budget")
     return cand[np.sort(best_rows)]
+
+
+#: The smallest eigenvalue of a kept design's information matrix, relative to its largest:
+#: below, the design is singular however its determinant's sign came out (a design held by
+#: the ridge alone had a positive sign by rounding, and was returned: rank 43 of 44).
+REGULAR_EIGENVALUE = 1e-10
+
+
+def _regular(x: np.ndarray) -> bool:
+    """Whether the design matrix ``x`` estimates every parameter (``X'X`` well conditioned,
+    :data:`REGULAR_EIGENVALUE`)."""
+    eig = np.linalg.eigvalsh(x.T @ x)
+    return bool(eig[0] > REGULAR_EIGENVALUE * eig[-1])
 
 
 def _tie(d_cand: np.ndarray) -> float:
@@ -282,8 +299,10 @@ def d_optimal_plain(levels, n_runs: int, order: int, seed: int = 0, restarts: in
             if not improved:
                 break
         sign, logdet = np.linalg.slogdet(f[rows].T @ f[rows])
-        if sign > 0 and logdet > best_logdet:
+        if sign > 0 and logdet > best_logdet and _regular(f[rows]):
             best, best_logdet = rows.copy(), logdet
+    if best is None:
+        raise ValueError("no non-singular design was found for this model and budget")
     return cand[np.sort(best)]
 
 

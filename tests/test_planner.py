@@ -301,6 +301,26 @@ def test_fast_exchange_with_many_swaps_a_pass_equals_the_plain_exchange():
                                                                 order3_degree=1))
 
 
+@pytest.mark.parametrize("levels, runs, order, seed", [
+    ((4, 4, 5), 44, 2, 758), ((2, 5, 5), 52, 3, 81), ((5, 4, 2), 29, 2, 346)])
+def test_a_singular_design_is_never_returned(levels, runs, order, seed):
+    """A saturated budget where every restart ends on a design held by the ridge alone: its
+    determinant's sign came out positive by rounding and the plan was returned, rank 43 of
+    44 (the review found 12 such in 47 000 random cases). Each exchange now keeps only a
+    design whose information matrix is regular, and says when it found none."""
+    from carene.doe.optimal import d_optimal, d_optimal_plain
+    from carene.doe.properties import model_matrix
+
+    for make in (d_optimal, d_optimal_plain):
+        try:
+            plan = make(levels, runs, order, seed=seed)
+        except ValueError as e:
+            assert "no non-singular design" in str(e)
+            continue
+        x, _ = model_matrix(plan, levels, order, None)
+        assert np.linalg.matrix_rank(x) == x.shape[1]
+
+
 def test_default_campaign_plan_unchanged_by_the_faster_exchange(default_plan):
     """The default campaign's D-optimal plan, the same as before the exchange was made faster:
     the SHA-256 of its level codes (int64, C order) as computed by the point-by-point
