@@ -58,13 +58,18 @@ def _cells(values) -> tuple[list, bool]:
     """One column's cells as ``DataFrame.to_csv(float_format="%.6g")`` writes them, as
     strings, and whether they hold none the csv module would quote."""
     a = np.asarray(values)
+    if a.dtype.kind in "Mm":
+        # dates and durations: pandas writes them its own way (ISO dates, "0 days ..."),
+        # which carene's tables never hold; refused rather than written otherwise
+        raise TypeError(f"columns_csv writes numbers, booleans and strings, not {a.dtype}")
     if a.dtype.kind == "f":
         return ["" if v != v else "%.6g" % v for v in a.tolist()], True
     if a.dtype.kind == "O":
         # pandas writes a missing value (None, NaN) of an object column as na_rep ""; the
         # csv module writes str() of anything else
-        cells = ["" if v is None or (isinstance(v, float) and v != v) else str(v)
-                 for v in a.tolist()]
+        # (pandas' NA too: ``v != v`` is not a bool for it, and ``str`` of it is "<NA>")
+        cells = ["" if v is None or (isinstance(v, float) and v != v)
+                 or type(v).__name__ == "NAType" else str(v) for v in a.tolist()]
     else:
         cells = [str(v) for v in a.tolist()]      # bool, int, str
     return cells, not any(q in c for c in set(cells) for q in _QUOTED)

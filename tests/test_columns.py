@@ -71,6 +71,46 @@ def test_csv_is_pandas_csv_on_every_kind_of_cell(names):
     assert columns_csv(one) == to_csv(pd.DataFrame(one))
 
 
+def test_csv_of_pandas_missing_values_and_refused_kinds():
+    """pandas' NA in an object column is an empty cell as pandas writes it (it was
+    "<NA>"); dates and durations, which pandas writes its own way, are refused rather than
+    written otherwise (the review)."""
+    col = {"name": np.array(["a", pd.NA, "b"], dtype=object)}
+    assert columns_csv(col) == to_csv(pd.DataFrame(col))
+    for bad in (np.array(["2026-12-15"], dtype="datetime64[ns]"),
+                np.array([1], dtype="timedelta64[s]")):
+        with pytest.raises(TypeError, match="numbers, booleans and strings"):
+            columns_csv({"t": bad})
+
+
+def test_the_sails_wrench_held_for_the_first_pass_is_the_rebuilt_one():
+    """The interaction's first pass reuses the right-hand side's wrench of the sails: its
+    graph is the one built afresh, node for node (on any numpy and CasADi, where the
+    digests of the race's states are pinned to one; the review)."""
+    import casadi as ca
+
+    import carene
+    from carene.api import read_boat
+    from carene.sim.race import race_simulator
+
+    boat = read_boat(BOAT)
+    table, target = carene.upwind_start(boat, None)
+    sim = race_simulator(boat, table, target, 5.0, 20.0, tacks_s=())
+    assert sim._kinds
+    for kind in sim._kinds.values():
+        part, (x, p, air) = kind["part"], kind["symbols"]
+        assert "sail_wrench" in part and part["sail_wrench"][0] is air
+
+        def fn(d):
+            return ca.Function("f", [x, p, air], [ca.vertcat(*d["flow"], d["lift"], d["drag"],
+                                                             d["h_eff"])])
+
+        held = fn(sim._sails_only(part, air, ca))
+        rebuilt = fn(sim._sails_only({k: v for k, v in part.items() if k != "sail_wrench"},
+                                     air, ca))
+        assert held.serialize() == rebuilt.serialize()
+
+
 @pytest.fixture(scope="module")
 def race_without_pandas(tmp_path_factory):
     """`carene simulate race` on a fitted hull, in a process where importing pandas fails
