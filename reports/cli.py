@@ -592,7 +592,8 @@ def simulate_tack(
                                          "--gain / --integral-gain: ", gain, integral_gain)
         with blame(boat_toml, SimulationError):
             bar.update(bar.task_ids[0], description="tacking")
-            tk = tack_test(boat, table, target, tws, tack_at, duration, gain, turn, gz=gz)
+            tk = tack_test(boat, table, target, tws, tack_at, duration, gain, turn, gz=gz,
+                           integral_gain=integral_gain)
     track = None if out is None else to_csv(pd.concat([tk.result.tracks, tk.reference.tracks]))
     png = figure(plot, "tack_history", tk.result.boat("tacking"), tk.reference.boat("reference"),
                   tack_at)

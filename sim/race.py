@@ -220,9 +220,11 @@ class TackResult:
 
 def tack_test(boat, table, target: dict, tws_kn: float, tack_at_s: float = 20.0,
               duration_s: float = 90.0, gain: float = 1.0, turn_s: float = 8.0,
-              dt_s: float = 0.25, gz: str | None = None) -> TackResult:
+              dt_s: float = 0.25, gz: str | None = None,
+              integral_gain: float = 0.2) -> TackResult:
     """Tack once from steady upwind sailing on port tack; the same boat not tacking is the
-    reference."""
+    reference. The helm holds the apparent wind angle with ``gain`` and ``integral_gain``
+    (1/s)."""
     if not duration_s > tack_at_s + turn_s:
         raise SimulationError(f"the duration ({duration_s:g} s) must outlast the tack "
                               f"(at {tack_at_s:g} s, {turn_s:g} s to turn)")
@@ -232,7 +234,7 @@ def tack_test(boat, table, target: dict, tws_kn: float, tack_at_s: float = 20.0,
     # start with the integral holding the VPP's rudder
     kw = dict(reef=target["reef"], flat=target["flat"], crew=target["crew"], initial=init, gz=gz)
     wind = Wind(tws_kn * KNOT, 0.0)
-    pi = 0.2
+    pi = float(integral_gain)
     heading = target["twa_deg"] - target["leeway_deg"]        # on starboard tack
     tacking = BoatSetup("tacking", boat, table,
                         tack_schedule(awa, [(tack_at_s, heading)], turn_s, gain, pi), **kw)

@@ -35,6 +35,13 @@ def test_tack_reports_its_loss(cli):
     s = json.loads(out)
     assert s["completed"] and s["distance_lost_m"] > 5.0
     assert s["speed_min_mps"] < s["speed_before_mps"] and s["final_speed_ratio"] > 0.97
+    # the helm's integral gain is the one asked (it was held at 0.2 whatever --integral-gain
+    # said; the newcomer): without it the proportional helm loses its steady rudder and the
+    # loss differs
+    code, out, err = cli("simulate", "tack", BOAT, "--tws", "8", "--json", "--integral-gain",
+                         "0")
+    assert code == 0, err
+    assert json.loads(out)["distance_lost_m"] != pytest.approx(s["distance_lost_m"], rel=1e-6)
 
 
 def _one_line_error(err, path=None):
