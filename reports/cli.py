@@ -300,7 +300,7 @@ def vpp(
     the sails balance the hull (the boat's Delft hull, or the fitted hull given with --hull):
     speed, heel, leeway, rudder, reef, flat, crew and trim, with each point's convergence
     status; the best upwind and downwind VMG per wind speed."""
-    from carene.reports.exports import POLAR_FORMATS, write_polar_file
+    from carene.reports.exports import POLAR_FORMATS, unsolved_blank, write_polar_file
     from carene.sim.vpp import VPP, best_vmg
 
     polar_files = opt.suffixes(polar_file or [], POLAR_FORMATS, "--polar-file")
@@ -327,7 +327,7 @@ def vpp(
                           "points": int(len(polar)),
                           # the solved beat and run, which the report shows (not the grid's)
                           "best_vmg": best.to_dict(orient="records")}) if out is not None else None
-    write([(out, to_csv(polar) if out is not None else None), (meta_out, meta),
+    write([(out, to_csv(unsolved_blank(polar)) if out is not None else None), (meta_out, meta),
            *[(pf, texts[0]) for pf, texts in zip(polar_files, exported)],
            (plot, figure(plot, "polar_diagram", polar))], force, inputs=[boat_toml, hull_json])
     summary = sim_summaries.polar_summary(polar, best, boat, fitted, "delft" if fitted is None

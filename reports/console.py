@@ -338,7 +338,7 @@ def print_polar(summary: dict, boat, polar, best, filled: int) -> None:
     if filled:
         console.print(f"  [yellow]{_count(filled, 'point')} did not converge[/yellow]: the "
                       "routing files "
-                      "hold them interpolated along TWA (the CSV keeps them empty)")
+                      "hold them interpolated along TWA (the polar's CSV keeps them, their solution empty)")
     notes(summary["notes"], "  ")
     for r in polar[~polar["converged"]].itertuples():
         console.print(f"  [yellow]not converged[/yellow]: TWS {r.tws_kn:g} kn, TWA "

@@ -81,6 +81,26 @@ def expedition_text(polar: pd.DataFrame, name: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+#: A polar's columns that are a point's solution: empty where it did not converge.
+SOLUTION_COLUMNS = ("speed_kn", "heel_deg", "leeway_deg", "rudder_deg", "reef", "flat", "crew",
+                    "trim_deg", "awa_deg", "aws_kn", "vmg_kn")
+
+
+def unsolved_blank(polar: pd.DataFrame) -> pd.DataFrame:
+    """The polar with the points that did not converge kept (their status and balance
+    residual) but their solution empty: the solver's last iterate is no boat state (-16.5
+    kn at 40 kn TWA 30, a flat of 1.98), and the CSV held it."""
+    bad = ~polar["converged"].astype(bool)
+    if not bad.any():
+        return polar
+    out = polar.copy()
+    for c in SOLUTION_COLUMNS:
+        if c in out:
+            out[c] = out[c].astype(float)
+            out.loc[bad, c] = np.nan
+    return out
+
+
 def plain_csv(polar: pd.DataFrame) -> str:
     """One row per point: TWS, TWA, boat speed and VMG (kn), heel and leeway (deg), and the
     point's flags; a point that did not converge keeps no speed."""

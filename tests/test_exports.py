@@ -143,3 +143,21 @@ def test_a_solved_best_vmg_keeps_its_own_flags():
     old = solved.drop(columns=[c for c in solved if c.endswith(("_outside_tested_box",
                                                                 "_at_table_bound"))])
     assert certificate_table(polar, old)[1].loc["beat VMG (kn)", 6.0] == ""
+
+
+def test_a_point_that_did_not_converge_keeps_its_status_not_its_iterate(tmp_path, cli):
+    """The polar's CSV kept a failed solve's last iterate as if it were a boat state (-16.5
+    kn, a flat of 1.98 at 40 kn; the newcomer): its solution is empty now, its status and
+    residual kept."""
+    from pathlib import Path
+
+    boat = Path(__file__).resolve().parent.parent / "data" / "boat.toml"
+    out = tmp_path / "p.csv"
+    code, _, err = cli("vpp", boat, "--tws", "40", "--twa", "30,45", "--out", out)
+    assert code == 0, err
+    p = pd.read_csv(out)
+    bad = p[~p["converged"]]
+    assert len(bad) >= 1                  # TWS 40, TWA 30: no equilibrium found
+    assert bad["speed_kn"].isna().all() and bad["flat"].isna().all()
+    assert bad["status"].str.len().gt(0).all() and bad["balance_residual"].notna().all()
+    assert p.loc[p["converged"], "speed_kn"].notna().all()
