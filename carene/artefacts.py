@@ -33,6 +33,25 @@ def json_default(x):
     raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
+def finite_json(x):
+    """``x`` with every NaN or infinite number made ``None`` (JSON's null), numpy's values
+    made plain: ``json.dumps`` writes them as ``NaN``, which no strict JSON parser reads
+    (a rehearsal's held-out error of a full factorial)."""
+    import math
+
+    import numpy as np
+
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: finite_json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite_json(v) for v in x]
+    if isinstance(x, (np.generic, np.ndarray)):
+        return finite_json(x.tolist() if isinstance(x, np.ndarray) else x.item())
+    return x
+
+
 def artefact_text(command: str, inputs: dict, body: dict) -> str:
     """The artefact's JSON: the command, the files it read (role -> path; None skipped), what
     it computed."""
@@ -45,8 +64,9 @@ def artefact_text(command: str, inputs: dict, body: dict) -> str:
         p = Path(p)
         files[role] = {"file": str(p), "name": p.name,
                        "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
-    return json.dumps({"schema": SCHEMA, "command": command, "carene_version": carene.__version__,
-                       "inputs": files, **body}, indent=1, default=json_default)
+    return json.dumps(finite_json({"schema": SCHEMA, "command": command,
+                                   "carene_version": carene.__version__, "inputs": files,
+                                   **body}), indent=1, default=json_default, allow_nan=False)
 
 
 def read_artefact(out) -> dict | None:

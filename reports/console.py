@@ -31,9 +31,9 @@ def progress(as_json: bool):
 
 
 def emit_json(obj) -> None:
-    from carene.artefacts import json_default
+    from carene.artefacts import finite_json, json_default
 
-    typer.echo(json.dumps(obj, indent=2, default=json_default))
+    typer.echo(json.dumps(finite_json(obj), indent=2, default=json_default, allow_nan=False))
 
 
 def finish(as_json: bool, summary: dict, render, *written) -> None:

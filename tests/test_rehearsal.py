@@ -227,3 +227,13 @@ def test_a_campaign_with_held_factors_rehearses(tmp_path, cli):
     plans = pd.read_csv(out)
     assert (plans["configurations"] == 45).all() and plans["heldout_ct_mean %"].isna().all()
     assert plans["ct_ship cv %"].notna().all()
+    # its summaries are strict JSON: the undefined error is null, not NaN (which json wrote
+    # and no strict parser reads; the newcomer)
+    def refuse(c):
+        raise ValueError(f"{c} is not JSON")
+
+    code, stdout, err = cli("rehearse", example, "--seeds", "1", "--budgets", "45", "--out",
+                            out, "--force", "--json")
+    assert code == 0, err
+    assert json.loads(stdout, parse_constant=refuse)
+    assert json.loads((tmp_path / "r.summary.json").read_text(), parse_constant=refuse)
