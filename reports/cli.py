@@ -444,7 +444,8 @@ def rehearse(
     tank with several seeds of its faults, the reduction and the fit, and the fitted hull's
     accuracy (CT at untested configurations, the polar against the truth's) per hour of
     tank time; the cheapest plan that meets the target named."""
-    from carene.sim.rehearsal import candidate_plans, pick_plan, rehearse as run_rehearsal
+    from carene.sim.rehearsal import (REHEARSAL_FOLDS, candidate_plans, pick_plan,
+                                      rehearse as run_rehearsal)
 
     c = api.read_campaign(campaign)
     if c.tank is None:
@@ -470,6 +471,9 @@ def rehearse(
     metric = "polar_p95 %" if boat is not None else "heldout_ct_mean %"
     picked = pick_plan(result.plans, metric, target)
     summary = {**sim_summaries.rehearsal_summary(result, metric, target, picked, seeds, notes),
+               # the rehearsal's cross-validation: 5-fold, not carene fit's default 10 (the
+               # two CV errors differed under one label: 10.9 % and 4.1 %; the newcomer)
+               "folds": REHEARSAL_FOLDS,
                "out": str(out)}
     meta = artefact_text("rehearse", {"campaign": campaign, "boat": boat_toml},
                          {"rehearsal": summary})

@@ -403,7 +403,8 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
     t = Table(title=f"rehearsal: medians over {_count(seeds, 'seed')} (spread: lowest to "
                     "highest seed)")
     cols = [("plan", "plan"), ("truth", "truth"), ("hours", "h"), ("days", "days"),
-            ("heldout_ct_mean %", "held-out CT %"), ("ct_ship cv %", "CV CT %")]
+            ("heldout_ct_mean %", "held-out CT %"),
+            ("ct_ship cv %", f"{summary.get('folds', 5)}-fold CV CT %")]
     if with_polar:
         cols += [("polar_mean %", "polar mean %"), ("polar_p95 %", "polar 95th %"),
                  ("polar_max %", "polar worst %")]

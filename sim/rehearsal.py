@@ -150,6 +150,11 @@ class PerturbedHull:
         return getattr(self.base, name)
 
 
+#: The cross-validation of each rehearsed plan's fit: 5 folds, where ``carene fit`` takes 10
+#: by default (a rehearsal fits many plans and seeds); the command's table says which.
+REHEARSAL_FOLDS = 5
+
+
 @dataclass(frozen=True)
 class RehearsalJob:
     """One plan, one seed of the tank's faults, one truth (what a worker runs)."""
@@ -161,7 +166,7 @@ class RehearsalJob:
     boat: object = None                  # None: no polar
     tws_kn: tuple = (6.0, 10.0, 14.0, 18.0)
     twa_deg: tuple = tuple(float(a) for a in range(35, 176, 10))
-    folds: int = 5
+    folds: int = REHEARSAL_FOLDS
     perfect: bool = False
 
     def key(self) -> str:
@@ -346,7 +351,8 @@ def pick_plan(plans: pd.DataFrame, metric: str, target: float, truth: str = "del
 
 def rehearse(campaign, candidates, seeds=(1, 2, 3, 4), boat=None, perturbed: bool = True,
              workers: int | None = None, scheduler: str | None = None, cache=None,
-             on_done=None, folds: int = 5, perfect: bool = False, **grid) -> Rehearsal:
+             on_done=None, folds: int = REHEARSAL_FOLDS, perfect: bool = False,
+             **grid) -> Rehearsal:
     """Rehearse every candidate plan with every seed (and the perturbed truth when asked).
 
     ``cache``: a folder where each job's record is kept, so that a re-run with more seeds

@@ -221,6 +221,8 @@ def test_a_campaign_with_held_factors_rehearses(tmp_path, cli):
                             out)
     assert code == 0, err
     assert "none untested" in stdout and "nan" not in stdout
+    # its CV is 5-fold, carene fit's 10 (one label read 10.9 % and 4.1 %; the newcomer)
+    assert "5-fold CV CT %" in stdout
     assert "the held-out CT error is not defined" in " ".join(stdout.split())
     import pandas as pd
 
