@@ -465,8 +465,8 @@ def print_tack(summary: dict, boat_name: str, tack_at: float) -> None:
     if not s["completed"]:
         console.print(f"[yellow]{s['message']}[/yellow]")
     r = s["recovery_s"]
-    rec = "never within the run" if r != r else f"{r:.1f} s"
+    rec = "99 % not regained within the run" if r is None or r != r else \
+        f"99 % regained after {r:.1f} s"
     console.print(f"{boat_name}, {s['tws_kn']:g} kn, tack at {tack_at:g} s: "
                   f"{s['distance_lost_m']:.1f} m lost to windward; speed "
-                  f"{s['speed_before_mps']:.2f} → {s['speed_min_mps']:.2f} m/s, 99 % regained "
-                  f"after {rec}")
+                  f"{s['speed_before_mps']:.2f} → {s['speed_min_mps']:.2f} m/s, {rec}")

@@ -111,3 +111,17 @@ def test_the_reports_solved_best_vmg_must_fit_its_polar():
     assert _stored_best_vmg({"best_vmg": [best]}, polar)[1]
     for wrong in ({"upwind_vmg_kn": 3.5}, {"upwind_vmg_kn": 4.5}, {"downwind_vmg_kn": 4.0}):
         assert not _stored_best_vmg({"best_vmg": [{**best, **wrong}]}, polar)[1], wrong
+
+
+def test_a_tack_not_regained_within_the_run_says_so(capsys):
+    """A run too short to regain 99 % of the speed read "99 % regained after never within
+    the run" (the newcomer)."""
+    from carene.reports import console as show
+
+    s = {"completed": True, "recovery_s": float("nan"), "tws_kn": 8.0,
+         "distance_lost_m": 8.9, "speed_before_mps": 2.66, "speed_min_mps": 1.27}
+    show.print_tack(s, "First Class 8", 20.0)
+    out = " ".join(capsys.readouterr().out.split())
+    assert "99 % not regained within the run" in out and "after never" not in out
+    show.print_tack({**s, "recovery_s": 31.5}, "First Class 8", 20.0)
+    assert "99 % regained after 31.5 s" in " ".join(capsys.readouterr().out.split())
