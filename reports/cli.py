@@ -325,6 +325,8 @@ def vpp(
                          {"boat_name": boat.name, "tws_kn": list(tws_kn),
                           "twa_deg": list(twa_deg), "converged": int(polar["converged"].sum()),
                           "points": int(len(polar)),
+                          # a hull not tested for the boat, sailed with --allow-mismatch
+                          "hull_mismatch": list(table.box.get("mismatch") or []),
                           # the solved beat and run, which the report shows (not the grid's)
                           "best_vmg": best.to_dict(orient="records")}) if out is not None else None
     write([(out, to_csv(unsolved_blank(polar)) if out is not None else None), (meta_out, meta),

@@ -48,7 +48,9 @@ def held_notes(hull, boat) -> list[str]:
                      "pitch_moment_Nm for the hull's own)")
     if "displacement" in held:
         disp = boat.mass.displacement_kg
-        off = abs(disp / held["displacement"] - 1) > 0.02
+        from .vpp import HELD_BAND
+
+        off = abs(disp / held["displacement"] - 1) > HELD_BAND
         notes.append(f"the hull was tested at one displacement, {held['displacement']:.4g} kg "
                      "full scale" + (f", not the boat's {disp:.4g} kg: the hull's forces are "
                                      "those of the tested displacement" if off else ""))

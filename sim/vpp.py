@@ -385,6 +385,12 @@ PITCH_RESPONSE = "pitch_moment_Nm_ship"
 MISMATCH_TOLERANCE = 0.05
 
 
+#: How far a boat's displacement may be from the one a campaign held and still sail the
+#: tested hull (within it, the hull's forces are the boat's; beyond, its points are outside
+#: the tested box, and the polar's notes say the forces are those of the tested displacement).
+HELD_BAND = 0.02
+
+
 def hull_boat_mismatch(fitted, lwl_m: float, displacement_kg: float,
                        tolerance: float = MISMATCH_TOLERANCE) -> list[str]:
     """What keeps a fitted hull (ship scale) from being the boat's: its ship LWL more than
@@ -604,6 +610,12 @@ def tabulate_fitted(fitted, delft, displacement_kg: float, sea=None, speeds=None
         at, ref = columns(tpts, tpts["trim_deg"]), columns(tpts, trim_ref, len(trims))
         trim_part = ({c: at[c] - ref[c] for c in _HULL_COLUMNS}, t_axes, tshape)
     tested = {f.name: (f.levels[0], f.levels[-1]) for f in some.factors}
+    if "displacement" in held and "displacement" not in tested:
+        # one displacement tested: a boat within HELD_BAND of it sails the tested hull, one
+        # beyond (sailed with mismatch="warn") is outside the tested box at every point (it
+        # was flagged nowhere)
+        h = float(held["displacement"])
+        tested["displacement"] = (h * (1 - HELD_BAND), h * (1 + HELD_BAND))
     table = _hull_table("fitted", columns(pts, trim_ref, 1 if fitted_rudder else len(axes[3])),
                         axes, shape, tested,
                         trim=trim_part,

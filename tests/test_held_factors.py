@@ -128,11 +128,20 @@ def test_example_runs_through_tank_scale_fit_and_vpp(tmp_path, cli):
     assert code == 2 and "the boat's displacement 2000 kg is +11 % from the one the hull " \
         "was tested at, 179" in err and "--allow-mismatch" in err
     code, out, err = cli("vpp", heavy, "--hull", hull, "--tws", "10", "--twa", "60", "--json",
-                         "--allow-mismatch")
+                         "--allow-mismatch", "--out", tmp_path / "heavy.csv")
     assert code == 0, err
+    # the polar's artefact records the mismatch it was sailed with
+    art = json.loads((tmp_path / "heavy.summary.json").read_text())
+    assert len(art["hull_mismatch"]) == 1 and "2000 kg" in art["hull_mismatch"][0]
     v = json.loads(out)
     assert v["converged"] == 1 and len(v["hull_mismatch"]) == 1
     assert any("not the boat's 2000 kg" in n for n in v["notes"])
+    # sailed anyway, its points are outside the box the hull was tested in (they were
+    # flagged nowhere; the newcomer); the boat of the tested displacement's are not
+    assert v["outside_tested_box"] == 1
+    code, out, err = cli("vpp", init / "boat.toml", "--hull", hull, "--tws", "10", "--twa",
+                         "60", "--json")
+    assert json.loads(out)["outside_tested_box"] == 0
 
 
 def test_the_vpp_sails_at_the_held_trim():
