@@ -504,10 +504,11 @@ def simulate_race(
     windward: float = typer.Option(4.0, "--windward", help="How far the left boat starts to "
                                    "windward (m)."),
     interaction: str = typer.Option("vortex", "--interaction", help="vortex, wake, both or none."),
-    k: float = typer.Option(1.0, "--k", help="Tuning factor of the vortex."),
+    k: float = typer.Option(1.0, "--k", help="Tuning factor of the vortex's strength, "
+                            "either model (1: as the model computes it)."),
     vortex_model: str = typer.Option("lifting_line", "--vortex-model", help="lifting_line "
-                                     "(the rig and its image; k from the geometry) or point "
-                                     "(the paper's 2-D vortex)."),
+                                     "(the rig and its image, its strength from the rig's "
+                                     "geometry) or point (the paper's 2-D vortex)."),
     gz: str = typer.Option("auto", "--gz", help="Righting arm: linear (GM sin heel, as the "
                            "paper), wall_sided, curve (the boat file's), or auto (its curve "
                            "if it has one, else linear)."),
@@ -537,6 +538,9 @@ def simulate_race(
     given = ctx.get_parameter_source("tack_at").name != "DEFAULT"
     for t in tacks:
         opt.tack_time(t, duration if given else float("inf"))
+    from carene.sim.control import TURN_S
+
+    opt.tacks_apart(tacks, TURN_S)
     with progress(as_json) as bar:
         boat, table, target = _sim_setup(boat_toml, hull_json, tws, bar, accept_edited,
                                          "--gain: ", gain)
@@ -549,6 +553,10 @@ def simulate_race(
     meta = artefact_text("simulate race", {"boat": boat_toml, "hull": hull_json},
                          {"tws_kn": tws, "duration_s": duration, "windward_m": windward,
                           "separation": separation, "interaction": interaction, "k": k,
+                          # the rest of what was asked (a point-vortex race could not be
+                          # told from a lifting-line one; the newcomer)
+                          "vortex_model": vortex_model, "gain": gain, "tacks_s": list(tacks),
+                          "gz": gz or "auto",
                           "final_lead_m": race.final_lead_m}) if out is not None else None
     # the tracks' CSV from their columns (pandas' own bytes, without importing it: 0.19 s)
     tracks_csv = columns_csv(race.result.columns) if out is not None else None
@@ -588,7 +596,9 @@ def simulate_tack(
     from carene.sim.control import SimulationError
     from carene.sim.race import tack_test
 
-    opt.tack_time(tack_at, duration)
+    opt.tack_time(tack_at, duration, turn)
+    if not turn > 0:
+        fail(f"--turn must be positive, got {turn:g}")
     check_outputs([out, plot], [boat_toml, hull_json], force)
     opt.png(plot)
     gz = opt.righting(gz)

@@ -224,13 +224,25 @@ def sailing(tws: float, duration: float, gain: float, integral_gain: float | Non
         fail(f"--tws {tws:g} must lie within {lo:g} to {hi:g} knots")
 
 
-def tack_time(tack_at: float, duration: float) -> None:
-    """A tack's --tack-at: positive, before the end of the run."""
+def tack_time(tack_at: float, duration: float, turn: float | None = None) -> None:
+    """A tack's --tack-at: positive, before the end of the run; with ``turn`` (s), the turn
+    ended before it too (said of the options: it was blamed on the boat file)."""
     if not tack_at > 0:
         fail(f"--tack-at must be positive, got {tack_at:g}")
     if not tack_at < duration:
         fail(f"--tack-at {tack_at:g} s must come before the end of the run (--duration "
              f"{duration:g} s)")
+    if turn is not None and not duration > tack_at + turn:
+        fail(f"--tack-at {tack_at:g} s and its {turn:g} s turn (--turn) must end before the "
+             f"end of the run (--duration {duration:g} s)")
+
+
+def tacks_apart(tacks, turn: float) -> None:
+    """The race's tacks (--tack-at), each after the previous one's turn (``turn`` s)."""
+    ts = sorted(tacks)
+    for a, b in zip(ts, ts[1:]):
+        if not b - a > turn:
+            fail(f"--tack-at {a:g} and {b:g} s are closer than a tack's turn ({turn:g} s)")
 
 
 def righting(gz: str):

@@ -109,7 +109,11 @@ class HeadingHold(Controller):
                 self.rate_gain_s]
 
 
-def tack_schedule(awa_deg: float, tacks, turn_s: float = 8.0, gain: float = 1.0,
+#: Seconds of heading hold through a tack, unless told (the race's tacks, a tack's default).
+TURN_S = 8.0
+
+
+def tack_schedule(awa_deg: float, tacks, turn_s: float = TURN_S, gain: float = 1.0,
                   integral_gain_per_s: float = 0.0, turn_gain: float = 1.0) -> tuple:
     """Hold ``awa_deg`` (signed), and at each ``(time_s, heading_deg)`` of ``tacks`` turn by
     heading hold onto ``heading_deg`` for ``turn_s``, then hold the apparent wind angle of

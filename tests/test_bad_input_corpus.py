@@ -470,6 +470,11 @@ def _option_cases():
         ("tack", ["simulate", "tack", b, "--tack-at", "-1"], "--tack-at"),
         ("tack", ["simulate", "tack", b, "--tack-at", "200"], "--duration"),
         ("tack", ["simulate", "tack", b, "--tws", "nan"], "finite"),
+        # said of the options, before any work (they were blamed on the boat file)
+        ("tack", ["simulate", "tack", b, "--tack-at", "85"], "--tack-at 85 s and its 8 s turn"),
+        ("tack", ["simulate", "tack", b, "--turn", "0"], "--turn must be positive"),
+        ("race", ["simulate", "race", b, "--tack-at", "100,101"],
+         "--tack-at 100 and 101 s are closer than a tack's turn"),
         ("tack", ["simulate", "tack", b, "--gain", "-1"], "--gain"),
         ("sweep", ["sweep", b, "--out", "{d}/n.csv", "--workers", "0"], "--workers"),
         ("sweep", ["sweep", b, "--out", "{d}/n.csv", "--bootstrap", "-1"], "--bootstrap"),

@@ -24,6 +24,11 @@ def test_race_writes_tracks_and_plot(tmp_path, cli):
     assert set(t["boat"]) == {"left", "right"} and len(t) == 2 * 121
     assert {"time_s", "x0_m", "y0_m", "heel_deg", "speed_mps", "windward_m"} <= set(t.columns)
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the artefact holds the settings asked for (the vortex's model, the helm's gain, the
+    # tacks were missing: a point-vortex race read as a lifting-line one; the newcomer)
+    art = json.loads((tmp_path / "race.summary.json").read_text())
+    assert (art["vortex_model"], art["gain"], art["tacks_s"], art["gz"]) == (
+        "lifting_line", 2.0, [], "auto")
     # nothing is overwritten without --force
     code, _, err = cli("simulate", "race", BOAT, "--duration", "10", "--out", track)
     assert code == 2 and "exists" in err and err.count("\n") == 1
