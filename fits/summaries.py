@@ -87,11 +87,13 @@ def hull_error_strata(hull) -> dict:
     return out
 
 
-def fit_notes(hull, folds_asked: int, degree_asked, folds_given: bool = True) -> list:
+def fit_notes(hull, folds_asked: int, degree_asked, folds_given: bool = True,
+              degree_given: bool = False) -> list:
     """What a fit did other than asked: fewer folds than ``folds_asked`` (one configuration
     per fold at most: cross-validation leaves out configurations; ``folds_given``: asked by
     the user, else the default), an order-3 degree (``degree_asked``) that smooths nothing
-    (no factor has more levels than it fits)."""
+    (no factor has more levels than it fits), or one given (``degree_given``) to a fit
+    without order-3 tables."""
     out = []
     used = {et.folds for et in hull.error_tables.values() if hasattr(et, "folds")}
     if used and max(used) < folds_asked:
@@ -100,6 +102,9 @@ def fit_notes(hull, folds_asked: int, degree_asked, folds_given: bool = True) ->
             f"the default {folds_asked} folds"
         out.append(f"{asked}, {n} made: cross-validation leaves out whole configurations, "
                    f"and there are {n} (leave-one-configuration-out)")
+    if degree_asked and degree_given and hull.order_asked < 3:
+        out.append(f"--order3-degree {degree_asked} applies to order-3 tables; an order-"
+                   f"{hull.order_asked} fit has none")
     if degree_asked and hull.order_asked >= 3 and hull.order3_degree is None:
         out.append(f"order-3 degree {degree_asked} smooths nothing (no factor has more than "
                    f"{degree_asked + 1} levels): the order-3 tables are full")

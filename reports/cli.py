@@ -271,7 +271,8 @@ def fit(
     from carene.fits.summaries import fit_notes
 
     folds_given = ctx.get_parameter_source("folds").name != "DEFAULT"
-    summary["notes"] = summary.get("notes", []) + fit_notes(hull, folds, degree, folds_given)
+    summary["notes"] = summary.get("notes", []) + fit_notes(
+        hull, folds, degree, folds_given, degree_given=order3_degree is not None)
     finish(as_json, summary, lambda: (show.print_fit(hull, summary.get("error_strata")),
                                       show.notes(summary["notes"])), out)
 

@@ -282,7 +282,7 @@ def print_error_table(et, unit: str) -> None:
         console.print(f"  [yellow]order {top} does not generalise here[/yellow]: its held-out "
                       f"error is larger than order {et.best_order}'s; the file keeps order "
                       f"{et.best_order} unless --store asked"
-                      + (" (the order-3 model interpolates the plan's configurations)"
+                      + (f" (the order-{top} model interpolates the plan's configurations)"
                          if et.saturated[-1] else ""))
 
 
@@ -291,7 +291,7 @@ def print_fit(hull, strata: dict | None = None) -> None:
     largest effects, the upright curve kept, and a split plot's error strata."""
     degree, p, order = hull.order3_degree, hull.parameters, hull.order_asked
     smooth = (f" (order-3 tables of degree {degree}: {p} parameters)"
-              if degree and order >= 3 else "")
+              if degree and order >= 3 else f" ({p} parameters)")
     console.print(f"fitted {_count(len(hull.models), 'response')} on "
                   f"{_count(len(hull.runs), 'run')} "
                   f"({_count(hull.configurations, 'configuration')}), order {order}{smooth}, "

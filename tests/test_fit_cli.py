@@ -184,3 +184,8 @@ def test_the_default_folds_are_not_said_to_be_asked():
     (note,) = fit_notes(hull, 10, None, folds_given=True)
     assert note.startswith("10 folds asked, 6 made")
     assert fit_notes(hull, 6, None, folds_given=False) == []
+    # an order-3 degree given to an order-2 fit, which has no order-3 tables: said (it was
+    # ignored without a word; the newcomer), not when it is the campaign's own
+    assert fit_notes(hull, 6, 3, degree_given=True) == [
+        "--order3-degree 3 applies to order-3 tables; an order-2 fit has none"]
+    assert fit_notes(hull, 6, 3, degree_given=False) == []
