@@ -427,7 +427,11 @@ def print_rehearsal(table, summary: dict, with_polar: bool) -> None:
                 row.append(f"{v:.3g}" if key != "rank" else f"{int(v)}")
         t.add_row(*row)
     console.print(t)
-    picked, what = summary["picked"], metric.replace(" %", "")
+    # the metric in words, not its column's name (heldout_ct_mean)
+    picked = summary["picked"]
+    what = {"heldout_ct_mean %": "the mean CT error at the untested combinations",
+            "polar_p95 %": "the polar's 95th-percentile speed error"}.get(
+        metric, metric.replace(" %", ""))
     if picked is None and metric == "heldout_ct_mean %" and not table[metric].notna().any():
         console.print("no plan leaves a level combination untested: the held-out CT error "
                       "is not defined (--boat judges the plans by the polar instead)")

@@ -111,6 +111,12 @@ def test_rehearse_command_writes_table_figure_and_adds_seeds(small, tmp_path, cl
     assert first < set(cache.iterdir()) and len(set(cache.iterdir())) == 4
     plans = json.loads(stdout)["plans"]
     assert all(p["seeds"] == 2 for p in plans)
+    # the terminal names the metric in words, not its column (heldout_ct_mean; the newcomer)
+    code, stdout, err = cli(*args[:-1], "--seeds", "2", "--force")
+    assert code == 0, err
+    text = " ".join(stdout.split())
+    assert "the mean CT error at the untested combinations <= 1 %" in text
+    assert "heldout_ct_mean <=" not in text
 
 
 def _square(x):
