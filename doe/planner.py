@@ -493,6 +493,17 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
         reasons.append(f"the {model} model has {p} parameters: "
                        + ("every one is estimable here" if diag.estimable else
                           f"only {diag.rank} combinations are estimable here"))
+    n_conf = len({tuple(r) for r in np.asarray(codes).tolist()})
+    spare = n_conf - p
+    if diag.estimable and 0 <= spare < max(3, int(np.ceil(0.05 * p))):
+        # a saturated plan estimates every term only if no run is lost: the tank flags a
+        # few in every campaign, and its fit then needs --aliased (the plan said nothing)
+        reasons.append(f"{n_conf} configurations for {p} parameters leave "
+                       f"{'no' if spare == 0 else spare} residual degree"
+                       f"{'' if spare == 1 else 's'} of freedom: a run or two flagged in the "
+                       "tank leaves the model inestimable (carene fit then needs --aliased), "
+                       "and the in-sample error says nothing of the model; a few more runs "
+                       "would keep a margin")
     if missing and ortho:
         names = [f.name for f in factors]
         reasons.append(f"the {model} model is not estimable here (rank {diag.rank} of its "

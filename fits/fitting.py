@@ -242,8 +242,8 @@ def fit_hull(table, campaign, order: int | None = None, responses=None, factors=
         if not planned:
             raise ValueError(f"{n_conf} configurations are fewer than the {p} parameters of "
                              f"the order-{order} model and do not form an orthogonal plan of "
-                             "that strength; lower the order or fit aliased to fit the "
-                             "estimable combinations")
+                             "that strength; lower the order or fit aliased (aliased=True, "
+                             "carene fit --aliased) to fit the estimable combinations")
     lam = float(campaign.model.scale)
     fac = levels_at_scale(model_factors, frame, scale)
     x = np.column_stack([np.asarray(f.levels)[codes[:, i]] for i, f in enumerate(fac)])

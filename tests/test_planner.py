@@ -346,3 +346,21 @@ def test_a_plan_asked_again_is_the_same_and_its_own():
     fresh = optimal.d_optimal(*args, seed=2)
     np.testing.assert_array_equal(again, fresh)
     assert again.min() >= 0 and again is not fresh
+
+
+def test_a_saturated_plan_says_it_leaves_no_margin(tmp_path, cli):
+    """A budget of as many runs as parameters plans without a word, and its fit is refused
+    once the tank flags a run (the newcomer): the plan's reasons say so."""
+    import json
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parent.parent / "data" / "campaign_heel_leeway.toml"
+    camp = tmp_path / "c.toml"
+    camp.write_text(example.read_text().replace("runs = 45 ", "runs = 29 "))
+    code, out, err = cli("plan", camp, "--out", tmp_path / "p.csv", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    text = json.dumps(d)
+    assert "29 configurations for 29 parameters leave no residual degrees of freedom" in text
+    code, out, err = cli("plan", example, "--out", tmp_path / "q.csv", "--json")
+    assert "residual degree" not in out                    # 45 for 29: a margin
