@@ -48,8 +48,9 @@ def test_sysser1_dsyhs_convention_gives_the_published_rr(sysser, cli):
           0.60: 126.6}
     for fn, value in kk.items():
         assert rows[fn]["kk2008_x1000"] == pytest.approx(value, rel=0.01), fn
-    # Below the regression's table (Fn 0.15) no comparison is made.
-    assert np.isnan(rows[0.10]["kk2008_x1000"])
+    # Below the regression's table (Fn 0.15) no comparison is made: null in strict JSON
+    # (it was NaN, which no strict parser reads)
+    assert rows[0.10]["kk2008_x1000"] is None
     code, _, err = cli("report", sysser, "--out", sysser / "report.html")
     assert code == 0, err
     page = (sysser / "report.html").read_text()
