@@ -149,14 +149,17 @@ def _particulars(c, boat_path: Path | None, hull=None) -> pd.DataFrame:
     return pd.DataFrame({"value": rows})
 
 
-def _behind(arte: dict, hull) -> pd.DataFrame:
-    """The files behind each part of the report, as the commands recorded them."""
+def _behind(arte: dict, hull, folder: Path | None = None) -> pd.DataFrame:
+    """The files behind each part of the report, as the commands recorded them (a file
+    not in ``folder`` said to be absent, not to lack its summary)."""
     rows = []
     what = {"plan.csv": "plan and run sheet", "fullscale.csv": "reduction and scaling",
             "polar.csv": "polar", "race.csv": "race"}
     for out, a in arte.items():
         if a is None:
-            rows.append({"part": what.get(out, out), "file": out, "made by": "(no summary)",
+            absent = folder is not None and not (folder / out).exists()
+            rows.append({"part": what.get(out, out), "file": out,
+                         "made by": "(not in this folder)" if absent else "(no summary)",
                          "from": ""})
             continue
         rows.append({"part": what.get(out, out), "file": out,
@@ -241,7 +244,7 @@ def build_report(folder) -> tuple[str, dict]:
     section("Particulars")
     parts.append("<div id=particulars>"
                  + _table(_particulars(c, polar_boat or folder / "boat.toml", hull))
-                 + "<p>The files behind each part:</p>" + _table(_behind(arte, hull), id_="behind")
+                 + "<p>The files behind each part:</p>" + _table(_behind(arte, hull, folder), id_="behind")
                  + "</div>")
     section("Provenance")
     rows = []

@@ -443,3 +443,14 @@ def test_report_takes_its_figures_from_the_commands_artefacts(folder, tmp_path, 
     assert f"{grid['upwind_twa_deg'].iloc[0]:.0f}" in cert and "37" not in cert
     assert "the best converged points of the polar's TWA grid" in doc
     assert f"the last starting after {last:.1f} h of tank time" in doc
+
+
+def test_the_files_behind_say_which_are_absent(tmp_path):
+    """The table of the files behind each part listed a polar and a race that were not in
+    the folder as "(no summary)" (the newcomer): an absent file is said to be absent."""
+    from carene.reports.html import _behind
+
+    (tmp_path / "plan.csv").write_text("run\n1\n")          # here, without its summary
+    table = _behind({"plan.csv": None, "polar.csv": None}, None, tmp_path)
+    assert table.loc["plan and run sheet", "made by"] == "(no summary)"
+    assert table.loc["polar", "made by"] == "(not in this folder)"
