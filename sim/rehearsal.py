@@ -87,8 +87,15 @@ def candidate_plans(campaign, budgets=(128, 192, 256, 384, 512), plan_files=(),
             if order < p.order:
                 notes.append(f"budget {b}: {first}; planned and fitted for order {order} "
                              "instead")
-            out.append(Candidate(f"budget {b}: {plan.kind}, {plan.runs} configurations, "
-                                 f"order {order}", plan.codes, "budget", order))
+            same = next((c for c in out if c.order == order
+                         and np.array_equal(np.asarray(c.codes), np.asarray(plan.codes))), None)
+            if same is not None:
+                # a budget past the full factorial plans it again: rehearsed once (six
+                # identical rows on the heel-leeway example; the newcomer)
+                notes.append(f"budget {b}: the same plan as {same.label!r}, rehearsed once")
+            else:
+                out.append(Candidate(f"budget {b}: {plan.kind}, {plan.runs} configurations, "
+                                     f"order {order}", plan.codes, "budget", order))
             break
         else:
             notes.append(f"budget {b}: {first}")

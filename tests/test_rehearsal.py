@@ -245,3 +245,11 @@ def test_a_campaign_with_held_factors_rehearses(tmp_path, cli):
     assert code == 0, err
     assert json.loads(stdout, parse_constant=refuse)
     assert json.loads((tmp_path / "r.summary.json").read_text(), parse_constant=refuse)
+    # the default ladder's budgets all plan the full factorial again: rehearsed once, said
+    # (six identical rows; the newcomer)
+    code, stdout, err = cli("rehearse", example, "--seeds", "1", "--out", out, "--force",
+                            "--json")
+    assert code == 0, err
+    d = json.loads(stdout)
+    assert len(d["plans"]) == 2                        # the campaign's, on each truth
+    assert sum("rehearsed once" in n for n in d["notes"]) == 5
