@@ -310,7 +310,8 @@ def vpp(
     opt.png(plot)
     boat = api.read_boat(boat_toml)
     fitted = api.load_hull(hull_json, accept_edited, "ship") if hull_json else None
-    tws_kn, twa_deg = opt.grid(tws, "--tws", *opt.TWS_KN), opt.grid(twa, "--twa", 0.0, 180.0)
+    tws_kn = opt.grid(tws, "--tws", *opt.TWS_KN, "kn")
+    twa_deg = opt.grid(twa, "--twa", 0.0, 180.0, "deg")
     with progress(as_json) as bar:
         task = bar.add_task("tabulating the hull and building the VPP", total=None)
         with blame(hull_json):
@@ -375,7 +376,8 @@ def sweep(
     from carene.sim.sweep import mismatches, polar_spread, run_sweep, sweep_jobs
     from carene.sim.vpp import mismatch_refusal
 
-    tws_kn, twa_deg = opt.grid(tws, "--tws", *opt.TWS_KN), opt.grid(twa, "--twa", 0.0, 180.0)
+    tws_kn = opt.grid(tws, "--tws", *opt.TWS_KN, "kn")
+    twa_deg = opt.grid(twa, "--twa", 0.0, 180.0, "deg")
     if spread is not None and not bootstrap:
         fail("--spread needs --bootstrap (the spread is the replicas')")
     inputs = [*boats, *(hulls or []), campaign, fullscale_csv]

@@ -66,8 +66,9 @@ def positive(value: float, name: str, what: str = "positive"):
 TWS_KN = (0.5, 40.0)
 
 
-def grid(text: str, what: str, lo: float, hi: float) -> list[float]:
-    """``a:b:step`` or ``a,b,c`` into a list of values within [lo, hi]."""
+def grid(text: str, what: str, lo: float, hi: float, unit: str = "") -> list[float]:
+    """``a:b:step`` or ``a,b,c`` into a list of values within [lo, hi] (in ``unit``), each
+    once."""
     import numpy as np
 
     try:
@@ -93,7 +94,13 @@ def grid(text: str, what: str, lo: float, hi: float) -> list[float]:
     if not all(np.isfinite(values)):
         fail(f"{what} {text!r}: every value must be a finite number")
     if not values or min(values) < lo or max(values) > hi:
-        fail(f"{what} {text!r} must lie within {lo:g} to {hi:g}")
+        fail(f"{what} {text!r} must lie within {lo:g} to {hi:g}" + (f" {unit}" if unit else ""))
+    seen = set()
+    for v in values:
+        if v in seen:
+            # the same wind speed or angle listed twice was solved twice, its rows doubled
+            fail(f"{what} {text!r} lists {v:g} more than once")
+        seen.add(v)
     return [float(v) for v in values]
 
 

@@ -432,7 +432,11 @@ def _option_cases():
         ("vpp", ["vpp", b, "--tws", "abc"], "start:stop:step"),
         ("vpp", ["vpp", b, "--twa", "200"], "0 to 180"),
         ("vpp", ["vpp", b, "--tws", "100"], "0.5 to 40"),
-        ("vpp", ["vpp", b, "--tws", "4:50:2"], "0.5 to 40"),   # as the simulations (was 60)
+        ("vpp", ["vpp", b, "--tws", "4:50:2"], "0.5 to 40 kn"),   # as the simulations (was 60)
+        # a wind speed or an angle listed twice was solved twice (the newcomer)
+        ("vpp", ["vpp", b, "--tws", "40,40"], "lists 40 more than once"),
+        ("sweep", ["sweep", b, "--out", "{d}/n.csv", "--twa", "40,50,40"],
+         "lists 40 more than once"),
         ("scale", ["scale", c, m, "--out", "{d}/n.csv", "--form-factor", "nan"], "finite"),
         ("scale", ["scale", c, m, "--out", "{d}/n.csv", "--form-factor", "5"], "0.8 and 2"),
         # a 1 + k of 0.5 was accepted and applied; held now to the measured one's band
