@@ -493,7 +493,7 @@ def make_plan(factors, budget: int, order: int = 2, seed: int = 0, alternatives:
         reasons.append(f"the {model} model has {p} parameters: "
                        + ("every one is estimable here" if diag.estimable else
                           f"only {diag.rank} combinations are estimable here"))
-    n_conf = len({tuple(r) for r in np.asarray(codes).tolist()})
+    n_conf = len(np.unique(np.asarray(codes), axis=0))
     spare = n_conf - p
     if diag.estimable and 0 <= spare < max(3, int(np.ceil(0.05 * p))):
         # a saturated plan estimates every term only if no run is lost: the tank flags a

@@ -105,12 +105,10 @@ def plain_csv(polar: pd.DataFrame) -> str:
     """One row per point: TWS, TWA, boat speed and VMG (kn), heel and leeway (deg), and the
     point's flags; a point that did not converge keeps no speed."""
     cols = ["tws_kn", "twa_deg", "speed_kn", "vmg_kn", "heel_deg", "leeway_deg"]
-    out = polar[[c for c in cols if c in polar]].copy()
-    bad = ~polar["converged"].astype(bool)
+    out = unsolved_blank(polar)[[c for c in cols if c in polar]].copy()
     for c in out.columns[2:]:
         out[c] = out[c].astype(float)
-        out.loc[bad, c] = np.nan
-    out["converged"] = ~bad
+    out["converged"] = polar["converged"].astype(bool)
     out["extrapolated"] = _flag(polar, "outside_tested_box")
     out["at_table_bound"] = _flag(polar, "at_table_bound")
     if "sails" in polar:

@@ -21,10 +21,11 @@ angle less the leeway), the sail trim and the crew's position.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from .control import ApparentWindHold, SimulationError, tack_schedule
+from .control import TURN_S, ApparentWindHold, SimulationError, tack_schedule
 from .interaction import Interaction
 from .simulator import BoatSetup, SimResult, Simulator, Wind
 from .vpp import KNOT
@@ -147,15 +148,12 @@ class RaceResult:
                  interaction: Interaction | None):
         self.result, self.lead_columns = result, lead_columns
         self.target, self.interaction = target, interaction
-        self._lead = None
 
-    @property
+    @cached_property
     def lead(self):
-        if self._lead is None:
-            import pandas as pd
+        import pandas as pd
 
-            self._lead = pd.DataFrame(self.lead_columns)
-        return self._lead
+        return pd.DataFrame(self.lead_columns)
 
     @property
     def start_lead_m(self) -> float:
@@ -219,7 +217,7 @@ class TackResult:
 
 
 def tack_test(boat, table, target: dict, tws_kn: float, tack_at_s: float = 20.0,
-              duration_s: float = 90.0, gain: float = 1.0, turn_s: float = 8.0,
+              duration_s: float = 90.0, gain: float = 1.0, turn_s: float = TURN_S,
               dt_s: float = 0.25, gz: str | None = None,
               integral_gain: float = 0.2) -> TackResult:
     """Tack once from steady upwind sailing on port tack; the same boat not tacking is the

@@ -27,6 +27,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -113,16 +114,13 @@ class SimResult:
         self.columns = columns
         self.completed, self.message, self.end_time_s = completed, message, end_time_s
         self.states = states     # (14 x boats, samples), the integrator's states
-        self._tracks = None
 
-    @property
+    @cached_property
     def tracks(self):
         """The tracks as a DataFrame (``columns``' columns, in order)."""
-        if self._tracks is None:
-            import pandas as pd
+        import pandas as pd
 
-            self._tracks = pd.DataFrame(self.columns)
-        return self._tracks
+        return pd.DataFrame(self.columns)
 
     def boat(self, name):
         return self.tracks[self.tracks["boat"] == name].reset_index(drop=True)
